@@ -1,0 +1,1 @@
+"""Whole-body inverse-dynamics QP (pinocchio + proxsuite)."""
