@@ -43,7 +43,7 @@ class heartbeat_t(object):
         """ LCM Type: string """
         self.num_channels = 0
         """
-        "ok" | "waiting" | "safe_mode: <reason>" ...
+        "ok" | "waiting" | "damping: <reason>" | "safe_mode: <reason>" | "exiting"
         LCM Type: int32_t
         """
 

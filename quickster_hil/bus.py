@@ -59,9 +59,10 @@ class Bus:
 
     def __post_init__(self) -> None:
         if self.lc is None:
-            self.lc = lcm.LCM(self.url)
-            if not self.lc.good():
-                raise OSError(f"LCM could not open {self.url}")
+            try:
+                self.lc = lcm.LCM(self.url)
+            except RuntimeError as exc:  # lcm raises "Couldn't create LCM"
+                raise OSError(f"LCM could not open {self.url}: {exc}") from exc
 
     def subscribe(self, channel: str, handler: Callable[[Any], None],
                   validate: Callable[[Any], None] | None = None, msg_type=None) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from typing import Callable, Iterable, Sequence
 
+import numpy as np
+
 from quickster_hil.bus import MessageRejected
 
 Validator = Callable[[object], None]
@@ -25,11 +27,11 @@ MAX_ABS_ACCEL = 2000.0  # m/s^2
 
 
 def finite(values: Iterable[float], what: str, limit: float) -> None:
-    for v in values:
-        if not math.isfinite(v):
-            raise MessageRejected(f"{what} is not finite")
-        if abs(v) > limit:
-            raise MessageRejected(f"{what} = {v:g} out of range (|x| <= {limit:g})")
+    a = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise MessageRejected(f"{what} is not finite")
+    if a.size and np.max(np.abs(a)) > limit:
+        raise MessageRejected(f"{what} = {a[np.argmax(np.abs(a))]:g} out of range (|x| <= {limit:g})")
 
 
 def flat(rows) -> list[float]:
@@ -70,6 +72,8 @@ def make_robot_state(names: Sequence[str]) -> Validator:
 
 
 def make_joint_command(names: Sequence[str]) -> Validator:
+    names = tuple(names)
+
     def validate(msg) -> None:
         if msg.mode not in (msg.MODE_TORQUE, msg.MODE_DAMPING):
             raise MessageRejected(f"mode = {msg.mode} is not MODE_TORQUE or MODE_DAMPING")

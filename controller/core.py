@@ -1,0 +1,155 @@
+"""Quickster: the pure controller core. `step(state, request) -> ControllerOutput`, no I/O.
+
+Per tick: rigid-body terms → gait phase → references (standing, weight shift or walking) →
+whole-body QP → torques. A failed QP holds the last torques for at most `hold_ticks` ticks,
+then commands damping; a non-finite or invalid state commands damping. Torques are never NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controller.gait import CommandLimiter, GaitPhase, GaitStateMachine, Mode
+from controller.leg_length import LegGeometry
+from controller.standing import StandingConfig, standing_references
+from controller.state import RobotState, is_finite
+from controller.status import ControllerStatus, fill_status
+from controller.walking import Walker, WalkingConfig
+from controller.wbc.kinematics import RigidBodyTerms
+from controller.wbc.solver import QPFailed, QPStatus
+from controller.wbc.whole_body import WbcConfig, WholeBodyController
+from controller.weight_shift import WeightShift
+from quickster_hil.config import check
+from quickster_hil.model import RobotModel
+
+
+@dataclass(frozen=True)
+class FallbackConfig:
+    hold_ticks: int = 1  # ticks to hold the last torques after a QP failure before damping
+    damping_kd: float = 8.0  # N m s/rad, joint damping in damping mode
+
+    def __post_init__(self) -> None:
+        check(self.hold_ticks >= 0, "fallback.hold_ticks", "must be >= 0")
+
+
+@dataclass(frozen=True)
+class QuicksterConfig:
+    walking: WalkingConfig = field(default_factory=WalkingConfig)
+    standing: StandingConfig = field(default_factory=StandingConfig)
+    wbc: WbcConfig = field(default_factory=WbcConfig)
+    fallback: FallbackConfig = field(default_factory=FallbackConfig)
+
+
+@dataclass
+class WalkingRequest:
+    """A decoded WALKING_COMMAND (heading-frame velocities)."""
+
+    walk: bool = False
+    v: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [vx m/s, vy m/s, yaw_rate rad/s]
+    step_width: float = 0.0  # m, <= 0: configured default
+    com_offset: np.ndarray = field(default_factory=lambda: np.zeros(2))  # m, standing
+    pelvis_height_offset: float = 0.0  # m, standing
+
+
+@dataclass
+class ControllerOutput:
+    damping: bool
+    tau: np.ndarray  # N m
+    kd: np.ndarray  # N m s/rad, damping gains (damping mode)
+    status: ControllerStatus
+
+
+class Quickster:
+    def __init__(self, robot: RobotModel, config: QuicksterConfig = QuicksterConfig()):
+        self.robot, self.config = robot, config
+        self.terms = RigidBodyTerms(robot)
+        self.wbc = WholeBodyController(robot, config.wbc)
+        self.legs = LegGeometry(robot)
+        self.walker = Walker(robot, config.walking, self.legs)
+        self.gait = GaitStateMachine(config.walking.gait, config.walking.swing)
+        self.limiter = CommandLimiter(config.walking.gait)
+        self.standing_offsets = CommandLimiter(config.walking.gait)
+        self.q_posture = robot.nominal_joint_positions()
+        self.tau_last = np.zeros(robot.num_joints)
+        self.failures = 0
+        self.t_last: float | None = None
+        self.weight_shift: WeightShift | None = None
+        self.tick = 0
+
+    def step(self, state: RobotState, request: WalkingRequest) -> ControllerOutput:
+        status = ControllerStatus(utime=state.utime, tick=self.tick, state_source=state.source)
+        self.tick += 1
+        if not state.valid or not is_finite(state):
+            return self._damping(status, "invalid state")
+        dt = 0.0 if self.t_last is None else max(0.0, state.t - self.t_last)
+        self.t_last = state.t
+        self.terms.update(state.q, state.v)
+        if not self.walker.hold:
+            self.walker.latch_feet(self.terms)
+        phase = self._phase(state, request, dt)
+        refs = self._references(phase, request, dt)
+        try:
+            out = self.wbc.solve(self.terms, self.wbc.build(self.terms, refs))
+        except QPFailed as exc:
+            return self._qp_failed(status, str(exc))
+        self.failures = 0
+        self.tau_last = out.tau
+        fill_status(status, self, phase, out)
+        return ControllerOutput(False, out.tau, np.zeros_like(out.tau), status)
+
+    def _phase(self, state: RobotState, request: WalkingRequest, dt: float) -> GaitPhase:
+        mode_before = self.gait.mode
+        walking = mode_before is Mode.WALK
+        self.v_command = self.limiter.update(request.v if (walking and request.walk) else np.zeros(3), dt)
+        speed_is_zero = bool(np.all(np.abs(self.v_command) < 0.05))
+        phase = self.gait.update(state.t, request.walk, speed_is_zero, _first_stance(request.v),
+                                 state.foot_contact)
+        if phase.mode is Mode.START and mode_before is Mode.STAND:
+            feet = self.walker.latch_feet(self.terms)
+            self.walker.correction.reset()
+            self.weight_shift = WeightShift(self.terms.com, self.terms.v_com, feet, phase.stance,
+                                            self.config.walking, state.t)
+        if phase.touchdown:
+            self.walker.on_touchdown(self.terms, phase.stance, state.t, self.v_command, self._width(request))
+        if phase.mode in (Mode.STOP, Mode.STAND) and mode_before is Mode.WALK:
+            self.walker.latch_feet(self.terms)
+        return phase
+
+    def _references(self, phase: GaitPhase, request: WalkingRequest, dt: float):
+        if phase.mode is Mode.WALK:
+            return self.walker.references(self.terms, phase, self.v_command, self._width(request), self.q_posture)
+        sc = self.config.standing
+        target = np.r_[np.clip(request.com_offset, -sc.max_com_offset, sc.max_com_offset),
+                       np.clip(request.pelvis_height_offset, -sc.max_height_offset, sc.max_height_offset)]
+        offsets = self.standing_offsets.update(target, dt)
+        height = (sc.pelvis_height or self.robot.files.config.standing_base_height) + offsets[2]
+        com_offset = np.array([sc.com_offset_x + offsets[0], offsets[1]])
+        refs = standing_references(self.terms, self.walker.hold, com_offset, height, self.q_posture)
+        if phase.mode is Mode.START and self.weight_shift is not None:
+            refs.com = self.weight_shift.reference(phase.t_in_step + self.weight_shift.t0)
+        return refs
+
+    def _width(self, request: WalkingRequest) -> float:
+        return request.step_width if request.step_width > 0 else self.config.walking.gait.stance_width
+
+    def _qp_failed(self, status: ControllerStatus, reason: str) -> ControllerOutput:
+        self.failures += 1
+        status.qp_status = int(QPStatus.FAILED_HOLD if self.failures <= self.config.fallback.hold_ticks
+                               else QPStatus.FAILED_DAMPING)
+        status.message = reason
+        if status.qp_status == QPStatus.FAILED_HOLD:
+            return ControllerOutput(False, self.tau_last.copy(), np.zeros_like(self.tau_last), status)
+        return self._damping(status, reason)
+
+    def _damping(self, status: ControllerStatus, reason: str) -> ControllerOutput:
+        status.safety_state = "damping"
+        status.message = reason
+        n = self.robot.num_joints
+        return ControllerOutput(True, np.zeros(n), np.full(n, self.config.fallback.damping_kd), status)
+
+
+def _first_stance(v: np.ndarray) -> str:
+    """Step first with the foot on the side we are heading to (left for +vy or +yaw rate)."""
+    return "right" if (v[1] > 0.05 or (abs(v[1]) <= 0.05 and v[2] > 0.05)) else "left"

@@ -1,0 +1,142 @@
+"""Gait state machine: stand → start (weight shift) → walk (double/single support) → stop → stand.
+
+Pure: inputs are time, the walking command and contact flags; outputs a `GaitPhase`. A step
+starts at a touchdown: double support for T_ds, then single support on the new stance foot
+while the other swings for T_ss; touchdown ends it (contact after `early_contact_fraction`
+of the swing, or past T_ss + max_extension at the latest). T = T_ds + T_ss.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from quickster_hil.config import check
+
+OTHER = {"left": "right", "right": "left"}
+
+
+class Mode(str, Enum):
+    STAND = "stand"
+    START = "start"
+    WALK = "walk"
+    STOP = "stop"
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    swing_duration: float = 0.55  # T_ss, s (IHMC default)
+    double_support_fraction: float = 0.05  # T_ds / T_ss (IHMC default)
+    start_duration: float = 0.6  # s, weight shift before the first lift-off
+    stop_duration: float = 0.8  # s, settle in double support after the last step
+    stance_width: float = 0.275  # μ, m (IHMC default)
+    max_accel: tuple[float, float, float] = (0.4, 0.4, 0.8)  # m/s², m/s², rad/s² command slew
+    max_command: tuple[float, float, float] = (2.0, 0.5, 1.0)  # |vx|, |vy|, |yaw rate| limits
+    min_step_width: float = 0.16  # m, swing foot never closer laterally to the stance foot
+    max_step_width: float = 0.6  # m
+    max_step_length: float = 0.85  # m, |forward/backward reach| from the stance foot
+
+    def __post_init__(self) -> None:
+        check(self.swing_duration > 0.1, "gait.swing_duration", "must be > 0.1 s")
+        check(0.0 <= self.double_support_fraction < 1.0, "gait.double_support_fraction", "must be in [0, 1)")
+        check(0.05 < self.stance_width < 0.6, "gait.stance_width", "must be in (0.05, 0.6) m")
+        check(all(a > 0 for a in self.max_accel), "gait.max_accel", "must be positive")
+
+    @property
+    def T_ds(self) -> float:
+        return self.double_support_fraction * self.swing_duration
+
+    @property
+    def T(self) -> float:
+        """Step time T = T_ds + T_ss [s]."""
+        return self.T_ds + self.swing_duration
+
+
+@dataclass
+class GaitPhase:
+    mode: Mode
+    stance: str | None  # single-support stance foot, or the leading foot in double support
+    double_support: bool
+    t_in_step: float  # s since the last touchdown (or since the weight shift began)
+    t_swing: float  # s since lift-off (single support only)
+    step_count: int
+    touchdown: bool = False  # a touchdown happened this tick
+    lift_off: bool = False  # the swing foot lifted this tick
+
+    @property
+    def swing(self) -> str | None:
+        return OTHER[self.stance] if self.stance and not self.double_support else None
+
+
+class CommandLimiter:
+    """Slew-rate limits on (vx, vy, yaw_rate): the command changes by ≤ max_accel·dt per tick."""
+
+    def __init__(self, config: GaitConfig):
+        self.config = config
+        self.value = np.zeros(3)
+
+    def update(self, target: np.ndarray, dt: float) -> np.ndarray:
+        limit = np.asarray(self.config.max_command)
+        target = np.clip(target, -limit, limit)
+        step = np.asarray(self.config.max_accel) * dt
+        self.value = self.value + np.clip(target - self.value, -step, step)
+        return self.value.copy()
+
+
+class GaitStateMachine:
+    def __init__(self, config: GaitConfig, swing_config):
+        self.config, self.swing_config = config, swing_config
+        self.mode = Mode.STAND
+        self.stance: str | None = None
+        self.t_mode_start = 0.0
+        self.t_step_start = 0.0
+        self.step_count = 0
+        self.stop_requested = False
+        self.in_swing = False
+
+    def update(self, t: float, walk: bool, speed_is_zero: bool, first_stance: str,
+               contact: dict[str, bool]) -> GaitPhase:
+        if self.mode is Mode.STAND and walk:
+            self._enter(Mode.START, t)
+            self.stance = first_stance
+        elif self.mode is Mode.START and t - self.t_mode_start >= self.config.start_duration:
+            self._enter(Mode.WALK, t)
+            self.t_step_start = t - self.config.T_ds  # begin in single support
+        elif self.mode is Mode.STOP and t - self.t_mode_start >= self.config.stop_duration:
+            self._enter(Mode.STAND, t)
+        if self.mode is Mode.WALK:
+            self.stop_requested = not walk
+            return self._walk(t, speed_is_zero, contact)
+        return self._phase(t)
+
+    def _walk(self, t: float, speed_is_zero: bool, contact: dict[str, bool]) -> GaitPhase:
+        c = self.config
+        t_swing = t - self.t_step_start - c.T_ds
+        if t_swing < 0:
+            return self._phase(t)
+        lift_off = not self.in_swing
+        self.in_swing = True
+        swing = OTHER[self.stance]
+        landed = contact[swing] and t_swing >= self.swing_config.early_contact_fraction * c.swing_duration
+        if landed or t_swing >= c.swing_duration + self.swing_config.max_extension:
+            self.stance, self.t_step_start, self.in_swing = swing, t, False
+            self.step_count += 1
+            if self.stop_requested and speed_is_zero:
+                self._enter(Mode.STOP, t)
+            return self._phase(t, touchdown=True)
+        return self._phase(t, lift_off=lift_off)
+
+    def _enter(self, mode: Mode, t: float) -> None:
+        self.mode, self.t_mode_start = mode, t
+
+    def _phase(self, t: float, touchdown: bool = False, lift_off: bool = False) -> GaitPhase:
+        c = self.config
+        if self.mode is not Mode.WALK:
+            return GaitPhase(self.mode, self.stance, True, t - self.t_mode_start, 0.0, self.step_count,
+                             touchdown, lift_off)
+        t_step = t - self.t_step_start
+        ds = t_step < c.T_ds
+        return GaitPhase(Mode.WALK, self.stance, ds, t_step, max(0.0, t_step - c.T_ds),
+                         self.step_count, touchdown, lift_off)

@@ -1,0 +1,129 @@
+"""Stance leg length control (paper §Height Control through Leg Length, Fig. leg_length).
+
+The leg length l is the distance from the hip-pitch to the ankle-pitch joint centre. On
+touchdown the stance leg HOLDs its length l₀; once the CoM is within `straighten_distance`
+of the stance foot it STRAIGHTENs at constant acceleration l̈_str toward l_max; after the
+fraction β of stance time it COLLAPSEs at constant acceleration −l̈_cl. The output l̈_des is
+realised in the QP by the leg-length row J_l q̈ + J̇_l v = l̈_des; for a leg whose hip and
+ankle joint centres lie on the thigh and shin axes J_l has only the knee column, so this is
+the paper's knee acceleration (tests check it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+import pinocchio as pin
+
+from quickster_hil.config import check
+from quickster_hil.model import RobotModel
+from quickster_hil.robot import SIDES
+
+
+class Phase(str, Enum):
+    HOLD = "hold"
+    STRAIGHTEN = "straighten"
+    COLLAPSE = "collapse"
+
+
+@dataclass(frozen=True)
+class LegLengthConfig:
+    l_max_fraction: float = 0.985  # l_max / fully straight length (keeps the knee off singularity)
+    straighten_accel: float = 3.0  # l̈_str, m/s²
+    collapse_accel: float = 1.5  # l̈_cl, m/s² (applied as −l̈_cl)
+    beta: float = 0.8  # fraction of stance time after which the leg collapses
+    straighten_distance: float = 0.06  # m, CoM behind the stance foot at which straightening starts
+    kp: float = 200.0  # 1/s², length hold
+    kd: float = 30.0  # 1/s
+    max_speed: float = 0.6  # m/s, |l̇| limit while straightening/collapsing
+
+    def __post_init__(self) -> None:
+        check(0.5 < self.l_max_fraction < 1.0, "leg_length.l_max_fraction", "must be in (0.5, 1)")
+        check(0.0 < self.beta <= 1.0, "leg_length.beta", "must be in (0, 1]")
+        check(self.straighten_accel > 0 and self.collapse_accel >= 0, "leg_length.*_accel",
+              "must be positive")
+
+
+@dataclass
+class LegLengthKinematics:
+    l: float  # m
+    l_dot: float  # m/s
+    J: np.ndarray  # (nv,) ∂l/∂q in v coordinates
+    Jdot_v: float  # m/s², l̈ at q̈ = 0
+
+
+class LegGeometry:
+    """Hip-pitch and ankle-pitch joint frames of each leg, and the straight-leg length."""
+
+    def __init__(self, robot: RobotModel):
+        cfg = robot.files.config
+        self.frames = {s: (robot.model.getFrameId(cfg.legs[s].hip_pitch_joint),
+                           robot.model.getFrameId(cfg.legs[s].ankle_pitch_joint)) for s in SIDES}
+        self.full_length = self._straight_length(robot)
+
+    def _straight_length(self, robot: RobotModel) -> float:
+        q = pin.neutral(robot.model)
+        data = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, data, q)
+        hip, ankle = self.frames["left"]
+        return float(np.linalg.norm(data.oMf[hip].translation - data.oMf[ankle].translation))
+
+    def kinematics(self, terms, side: str) -> LegLengthKinematics:
+        """l = ‖p_h − p_a‖, l̇ = uᵀ v_rel, J_l = uᵀ (J_h − J_a),
+        J̇_l v = uᵀ (a_h − a_a)|_{q̈=0} + (‖v_rel‖² − (uᵀ v_rel)²) / l."""
+        hip, ankle = self.frames[side]
+        p_h, v_h, J_h, a_h = terms.point(hip)
+        p_a, v_a, J_a, a_a = terms.point(ankle)
+        d = p_h - p_a
+        l = float(np.linalg.norm(d))
+        u = d / l
+        v_rel = v_h - v_a
+        l_dot = float(u @ v_rel)
+        Jdot_v = float(u @ (a_h - a_a) + (v_rel @ v_rel - l_dot * l_dot) / l)
+        return LegLengthKinematics(l, l_dot, u @ (J_h - J_a), Jdot_v)
+
+
+class LegLengthController:
+    """The HOLD → STRAIGHTEN → COLLAPSE machine of one stance phase (pure, no clock)."""
+
+    def __init__(self, config: LegLengthConfig, full_length: float):
+        self.config = config
+        self.l_max = config.l_max_fraction * full_length
+        self.phase = Phase.HOLD
+        self.l0 = self.l_max
+
+    def touchdown(self, l_at_touchdown: float) -> None:
+        """Start a stance phase: HOLD at the touchdown length l₀."""
+        self.phase = Phase.HOLD
+        self.l0 = min(l_at_touchdown, self.l_max)
+
+    def update(self, t_stance: float, T_stance: float, x_com_to_foot: float,
+               l: float, l_dot: float) -> float:
+        """Advance the phase and return l̈_des [m/s²].
+
+        x_com_to_foot: CoM minus stance foot along the walking direction [m] (negative while
+        the CoM is behind the foot).
+        """
+        c = self.config
+        if self.phase is not Phase.COLLAPSE and t_stance >= c.beta * T_stance:
+            self.phase = Phase.COLLAPSE
+        elif self.phase is Phase.HOLD and x_com_to_foot >= -c.straighten_distance:
+            self.phase = Phase.STRAIGHTEN
+        if self.phase is Phase.HOLD:
+            return c.kp * (self.l0 - l) - c.kd * l_dot
+        if self.phase is Phase.STRAIGHTEN:
+            return self.straighten_accel(l, l_dot)
+        return -c.collapse_accel if l_dot > -c.max_speed else -c.kd * (l_dot + c.max_speed)
+
+    def straighten_accel(self, l: float, l_dot: float) -> float:
+        """+l̈_str toward l_max, braking so the leg arrives at l_max at rest, then hold l_max."""
+        c = self.config
+        gap = self.l_max - l
+        if gap <= 1e-3:
+            return c.kp * gap - c.kd * l_dot
+        braking = l_dot * l_dot / (2.0 * gap)
+        if l_dot > 0 and braking >= c.straighten_accel:
+            return -braking
+        return c.straighten_accel if l_dot < c.max_speed else -c.kd * (l_dot - c.max_speed)

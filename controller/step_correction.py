@@ -1,0 +1,81 @@
+"""Step-to-step tracking correction: an integral outer loop on speed and step width.
+
+Eq. (desired_step) and its offsets are exact for the lossless ALIP; a real biped loses speed
+in every touchdown collision and double support, so the closed loop settles below the
+commanded speed and at a different width (the paper notes tracking suffers from model
+inaccuracy). At each touchdown this compares what the last step achieved — the CoM's mean
+velocity over the step and the lateral foot spacing, in the heading frame — with what was
+commanded, and integrates the error into the velocity and width fed to the offsets:
+
+    v_eff = v_cmd + I_v,   I_v ← I_v + K_v (v_cmd − v_step)
+    μ_eff = μ + I_μ,       I_μ ← I_μ + K_μ (μ − μ_step)
+
+Only while the command was steady over the step (no windup during ramps); clamped.
+With gains 0 this is the paper's law unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quickster_hil.config import check
+from quickster_hil.rotations import rotation_z
+
+
+@dataclass(frozen=True)
+class StepCorrectionConfig:
+    speed_gain: float = 0.4  # K_v, per step
+    width_gain: float = 0.4  # K_μ, per step
+    max_speed_correction: float = 0.4  # m/s
+    max_width_correction: float = 0.15  # m
+    steady_tolerance: float = 0.03  # m/s, command change over a step still counted as steady
+
+    def __post_init__(self) -> None:
+        check(0.0 <= self.speed_gain <= 1.0, "step_correction.speed_gain", "must be in [0, 1]")
+        check(0.0 <= self.width_gain <= 1.0, "step_correction.width_gain", "must be in [0, 1]")
+
+
+@dataclass
+class _Touchdown:
+    t: float
+    p_com: np.ndarray
+    p_foot: np.ndarray
+    yaw: float
+    v_cmd: np.ndarray
+
+
+class StepCorrection:
+    def __init__(self, config: StepCorrectionConfig):
+        self.config = config
+        self.I_v = np.zeros(2)
+        self.I_mu = 0.0
+        self.last: _Touchdown | None = None
+
+    def reset(self) -> None:
+        self.I_v[:] = 0.0
+        self.I_mu = 0.0
+        self.last = None
+
+    def effective(self, v_cmd: np.ndarray, mu: float) -> tuple[np.ndarray, float]:
+        """(v_eff [vx, vy, yaw_rate], μ_eff) to feed the step planner."""
+        return np.r_[v_cmd[:2] + self.I_v, v_cmd[2]], mu + self.I_mu
+
+    def on_touchdown(self, t: float, p_com: np.ndarray, p_new_foot: np.ndarray, yaw_old_stance: float,
+                     v_cmd: np.ndarray, mu: float) -> None:
+        now = _Touchdown(t, p_com.copy(), p_new_foot.copy(), yaw_old_stance, v_cmd.copy())
+        last, self.last = self.last, now
+        if last is None or now.t - last.t < 1e-3:
+            return
+        if np.max(np.abs(now.v_cmd - last.v_cmd)) > self.config.steady_tolerance:
+            return
+        R_h = rotation_z(last.yaw)
+        v_step = (R_h.T @ (now.p_com - last.p_com))[:2] / (now.t - last.t)
+        spacing = R_h.T @ (now.p_foot - last.p_foot)
+        mu_step = abs(spacing[1] - v_cmd[1] * (now.t - last.t))
+        c = self.config
+        self.I_v = np.clip(self.I_v + c.speed_gain * (v_cmd[:2] - v_step), -c.max_speed_correction,
+                           c.max_speed_correction)
+        self.I_mu = float(np.clip(self.I_mu + c.width_gain * (mu - mu_step), -c.max_width_correction,
+                                  c.max_width_correction))

@@ -1,0 +1,169 @@
+"""Walking references for the whole-body QP: swing foot, stance leg length, rolling CoP.
+
+Single support: the swing foot tracks a trajectory re-planned toward the step planner's target
+every tick; the stance leg runs the leg-length machine; the stance foot's CoP objective follows
+the rolling-contact law. Double support: the trailing foot's normal-force bound ramps to zero
+(lift-off without a torque jump) while the leading one ramps up, and the pendulum base slides
+from the trailing to the leading foot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controller.gait import OTHER, GaitConfig, GaitPhase
+from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController
+from controller.rolling_contact import RollingContactConfig, cop_in_world, nominal_cop_in_sole
+from controller.step_correction import StepCorrection, StepCorrectionConfig
+from controller.step_planner import AlipConfig, StepPlan, StepPlanner
+from controller.swing import SwingConfig, SwingTrajectory
+from controller.wbc.kinematics import RigidBodyTerms
+from controller.wbc.references import FrameReference, WbcReferences
+from quickster_hil.model import RobotModel
+from quickster_hil.robot import SIDES
+from quickster_hil.rotations import rotation_z, yaw_of
+
+
+@dataclass(frozen=True)
+class WalkingConfig:
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    swing: SwingConfig = field(default_factory=SwingConfig)
+    alip: AlipConfig = field(default_factory=AlipConfig)
+    leg_length: LegLengthConfig = field(default_factory=LegLengthConfig)
+    rolling_contact: RollingContactConfig = field(default_factory=RollingContactConfig)
+    step_correction: StepCorrectionConfig = field(default_factory=StepCorrectionConfig)
+    touchdown_load: float = 0.3  # load fraction of a foot at touchdown, ramping to 1 over T_ds
+    trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
+
+
+@dataclass
+class WalkingStatus:
+    plan: StepPlan | None = None
+    pendulum_base: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    leg_length: float = 0.0
+    leg_length_phase: str = "none"
+    leg_length_accel: float = 0.0
+    cop_desired: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    swing_desired: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+def flat_pose(p: np.ndarray, R: np.ndarray) -> FrameReference:
+    """A foot pose with roll and pitch removed (flat ground)."""
+    return FrameReference(np.asarray(p, dtype=float).copy(), rotation_z(yaw_of(R)))
+
+
+class Walker:
+    def __init__(self, robot: RobotModel, config: WalkingConfig, legs: LegGeometry):
+        self.robot, self.config, self.legs = robot, config, legs
+        self.planner = StepPlanner(config.alip, config.gait, config.rolling_contact, robot.total_mass)
+        self.leg_length = LegLengthController(config.leg_length, legs.full_length)
+        self.correction = StepCorrection(config.step_correction)
+        self.sole = robot.files.config.sole
+        self.hold: dict[str, FrameReference] = {}
+        self.swing: SwingTrajectory | None = None
+        self.status = WalkingStatus()
+
+    def latch_feet(self, terms: RigidBodyTerms) -> dict[str, FrameReference]:
+        """Hold both feet where they are (start of walking, or standing)."""
+        for s in SIDES:
+            f = terms.frame(self.robot.sole_frame[s])
+            self.hold[s] = flat_pose(f.p_in_world, f.R_world_frame)
+        return dict(self.hold)
+
+    def on_touchdown(self, terms: RigidBodyTerms, stance: str, t: float, v_cmd: np.ndarray,
+                     step_width: float) -> None:
+        f = terms.frame(self.robot.sole_frame[stance])
+        old = self.hold.get(OTHER[stance])
+        if old is not None:
+            self.correction.on_touchdown(t, terms.com, f.p_in_world, yaw_of(old.R), v_cmd, step_width)
+        self.hold[stance] = flat_pose(f.p_in_world, f.R_world_frame)
+        self.leg_length.touchdown(self.legs.kinematics(terms, stance).l)
+        self.swing = None
+
+    def on_lift_off(self, terms: RigidBodyTerms, swing: str) -> None:
+        f = terms.frame(self.robot.sole_frame[swing])
+        self.swing = SwingTrajectory(self.config.swing, f.p_in_world, yaw_of(f.R_world_frame),
+                                     self.config.gait.swing_duration)
+        self.hold.pop(swing, None)
+
+    def references(self, terms: RigidBodyTerms, phase: GaitPhase, v_d: np.ndarray,
+                   step_width: float, q_posture: np.ndarray) -> WbcReferences:
+        if phase.double_support:
+            return self._double_support(terms, phase, q_posture)
+        return self._single_support(terms, phase, v_d, step_width, q_posture)
+
+    def _single_support(self, terms, phase: GaitPhase, v_d, step_width, q_posture) -> WbcReferences:
+        stance, swing = phase.stance, phase.swing
+        if self.swing is None:
+            self.on_lift_off(terms, swing)
+        hold = self.hold[stance]
+        k_com = terms.hg[3:]
+        time_left = self.config.gait.swing_duration - phase.t_swing
+        v_eff, width_eff = self.correction.effective(v_d, self.feasible_width(step_width, v_d[1]))
+        plan = self.planner.plan(terms.com, terms.v_com, k_com, hold.p, yaw_of(hold.R), time_left,
+                                 v_eff, width_eff, swing)
+        swing_ref = self.swing.update(phase.t_swing, plan.touchdown_in_world, plan.touchdown_yaw)
+        l_ddot = self._leg_length(terms, stance, phase, plan.alip_now[0])
+        yaw = _mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R))
+        refs = self._common(yaw, q_posture)
+        refs.load_fraction = {stance: 1.0, swing: 0.0}
+        refs.stance_hold = {stance: hold, swing: None}
+        refs.swing = {stance: None, swing: swing_ref}
+        refs.leg_length_accel = {stance: l_ddot}
+        refs.cop = {(stance,): self._cop(terms, hold, hold.p)}
+        self.status.plan, self.status.pendulum_base = plan, hold.p.copy()
+        self.status.swing_desired = swing_ref.p.copy()
+        return refs
+
+    def feasible_width(self, step_width: float, v_y: float) -> float:
+        """μ_eff = max(μ, w_min + |v_y| T): side-stepping widens the stance so the closing step
+        (nominally μ − |v_y| T) never has to cross under the no-crossing limit w_min."""
+        g = self.config.gait
+        return max(step_width, g.min_step_width + 0.02 + abs(v_y) * g.T)
+
+    def _double_support(self, terms, phase: GaitPhase, q_posture) -> WbcReferences:
+        lead, trail = phase.stance, OTHER[phase.stance]
+        ramp = min(1.0, phase.t_in_step / max(self.config.gait.T_ds, 1e-3))
+        base = (1 - ramp) * self.hold[trail].p + ramp * self.hold[lead].p
+        refs = self._common(_mean_yaw(yaw_of(self.hold[lead].R), yaw_of(self.hold[trail].R)), q_posture)
+        refs.load_fraction = {lead: min(1.0, self.config.touchdown_load + ramp), trail: max(0.0, 1.0 - ramp)}
+        refs.stance_hold = {s: self.hold[s] for s in SIDES}
+        refs.swing = {s: None for s in SIDES}
+        x_lead = (self.hold[lead].R.T @ (terms.com - self.hold[lead].p))[0]
+        refs.leg_length_accel = {lead: self._leg_length(terms, lead, phase, x_lead)}
+        cop_trail = self._cop(terms, self.hold[trail], self.hold[trail].p)
+        cop_lead = self._cop(terms, self.hold[lead], self.hold[lead].p)
+        net = (1 - ramp) * cop_trail + ramp * cop_lead  # the pendulum base glides trail → lead
+        refs.cop = {(trail, lead): net}
+        self.status.pendulum_base, self.status.cop_desired = base, np.r_[net, self.hold[lead].p[2]]
+        return refs
+
+    def _common(self, yaw: float, q_posture) -> WbcReferences:
+        R = rotation_z(yaw) @ _pitch(self.config.trunk_pitch)
+        return WbcReferences(load_fraction={}, stance_hold={}, swing={}, pelvis=FrameReference(np.zeros(3), R),
+                             chest_R=R, q_posture=q_posture)
+
+    def _leg_length(self, terms, stance: str, phase: GaitPhase, x_com_to_foot: float) -> float:
+        lk = self.legs.kinematics(terms, stance)
+        l_ddot = self.leg_length.update(phase.t_in_step, self.config.gait.T, x_com_to_foot, lk.l, lk.l_dot)
+        self.status.leg_length, self.status.leg_length_accel = lk.l, l_ddot
+        self.status.leg_length_phase = self.leg_length.phase.value
+        return l_ddot
+
+    def _cop(self, terms, foot: FrameReference, p_base) -> np.ndarray:
+        x_in_sole = foot.R.T @ (terms.com - p_base)
+        r = nominal_cop_in_sole(x_in_sole, self.config.rolling_contact, self.sole.length, self.sole.width)
+        cop = cop_in_world(foot.p, foot.R, r)
+        self.status.cop_desired = cop
+        return cop[:2]
+
+
+def _mean_yaw(a: float, b: float) -> float:
+    return float(np.arctan2(np.sin(a) + np.sin(b), np.cos(a) + np.cos(b)))
+
+
+def _pitch(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])

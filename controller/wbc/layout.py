@@ -1,0 +1,42 @@
+"""Where each decision variable lives in x = [q̈ (nv), f (3 per corner)].
+
+Forces are the ground reaction forces on the sole corners in world axes, ordered
+left corners then right corners, each [fx, fy, fz] in N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from quickster_hil.robot import SIDES
+
+
+@dataclass(frozen=True)
+class Layout:
+    nv: int
+    corners_per_foot: int = 4
+
+    @property
+    def num_corners(self) -> int:
+        return len(SIDES) * self.corners_per_foot
+
+    @property
+    def n(self) -> int:
+        return self.nv + 3 * self.num_corners
+
+    @property
+    def qdd(self) -> slice:
+        return slice(0, self.nv)
+
+    @property
+    def forces(self) -> slice:
+        return slice(self.nv, self.n)
+
+    def foot_forces(self, side: str) -> slice:
+        """Slice of x holding the 3 x corners_per_foot forces of one foot."""
+        start = self.nv + 3 * self.corners_per_foot * SIDES.index(side)
+        return slice(start, start + 3 * self.corners_per_foot)
+
+    def corner_index(self, side: str, corner: int) -> int:
+        """Global corner number (0..num_corners-1)."""
+        return SIDES.index(side) * self.corners_per_foot + corner

@@ -1,0 +1,214 @@
+"""Whole-body inverse dynamics: references → QP value → solve → joint torques.
+
+The QP is built as a value (`build`) and solved separately (`solve`), so tests can inspect it
+and the proxsuite object is created once and warm-started (DESIGN §5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controller.leg_length import LegGeometry
+from controller.wbc import constraints as K
+from controller.wbc import tasks as T
+from controller.wbc.kinematics import RigidBodyTerms
+from controller.wbc.layout import Layout
+from controller.wbc.qp_types import Objective, QPProblem, assemble
+from controller.wbc.references import FrameReference, WbcReferences
+from controller.wbc.solver import QPSolution, SolverSettings, WarmStartedQP
+from quickster_hil.model import RobotModel
+from quickster_hil.robot import SIDES
+
+
+@dataclass(frozen=True)
+class WbcWeights:
+    swing_foot_linear: float = 100.0
+    swing_foot_angular: float = 20.0
+    pelvis_orientation: float = 30.0
+    chest_orientation: float = 10.0
+    com: tuple[float, float, float] = (30.0, 30.0, 30.0)
+    pelvis_height: float = 30.0
+    angular_momentum: float = 0.2
+    leg_length: float = 30.0
+    cop: float = 0.1  # per (N m)² of CoP moment residual
+    posture: float = 0.01  # legs/spine: only a null-space preference
+    arm_posture: float = 5.0
+    qdd_regularization: float = 1e-4
+    force_regularization: float = 1e-5
+    force_rate: float = 1e-5
+
+
+@dataclass(frozen=True)
+class WbcGains:
+    stance_kp: float = 20.0  # 1/s², stance foot pose hold (drift feedback)
+    stance_kd: float = 20.0  # 1/s
+    swing_kp: float = 600.0
+    swing_kd: float = 50.0
+    orientation_kp: float = 300.0
+    orientation_kd: float = 35.0
+    com_kp: float = 60.0
+    com_kd: float = 15.0
+    height_kp: float = 150.0
+    height_kd: float = 25.0
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
+    angular_momentum_kd: float = 3.0  # 1/s, k̇_des = −K k
+
+
+@dataclass(frozen=True)
+class WbcConfig:
+    weights: WbcWeights = field(default_factory=WbcWeights)
+    gains: WbcGains = field(default_factory=WbcGains)
+    friction_mu: float = 0.7  # below the sim's 1.0: margin for a real floor
+    fz_max_per_corner: float = 2000.0  # N
+    compensate_joint_damping: bool = True  # add the model's viscous damping D q̇ to τ
+    joint_limit_horizon: float = 0.05  # s, look-ahead of the joint-limit rows
+    joint_limit_margin: float = 0.03  # rad kept from every joint limit (knee: from straight)
+    joint_limit_qdd_max: float = 500.0  # rad/s², bound on the joint-limit rows
+    knee_min_angle: float = 0.2  # rad, knees never straighter than this (singularity)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+
+
+@dataclass
+class WbcOutput:
+    tau: np.ndarray  # N m, actuated joints
+    qdd: np.ndarray
+    forces: np.ndarray  # (num_corners, 3) world, N
+    solution: QPSolution
+    problem: QPProblem
+
+
+class WholeBodyController:
+    def __init__(self, robot: RobotModel, config: WbcConfig = WbcConfig()):
+        self.robot, self.config = robot, config
+        self.layout = Layout(robot.nv, len(robot.corner_frames["left"]))
+        self.tau_max = robot.torque_limits()
+        self.damping = np.array(robot.model.damping[6:])
+        self.friction = K.friction_pyramid(self.layout, config.friction_mu)
+        arms = [n for s in robot.files.config.arms for n in robot.files.config.arms[s].joints]
+        self.arm_v = np.array([robot.joint_v_index(n) for n in arms], dtype=int)
+        self.joint_v = np.arange(6, robot.nv)
+        self.f_previous = np.zeros(3 * self.layout.num_corners)
+        self.legs = LegGeometry(robot)
+        self.q_min = robot.model.lowerPositionLimit[7:] + config.joint_limit_margin
+        self.q_max = robot.model.upperPositionLimit[7:] - config.joint_limit_margin
+        for side in SIDES:
+            i = robot.joint_v_index(robot.files.config.legs[side].knee_joint) - 6
+            self.q_min[i] = max(self.q_min[i], config.knee_min_angle)
+        n_in = 12 + self.layout.num_corners * 5 + 2 * robot.num_joints
+        self.qp = WarmStartedQP(self.layout.n, 6, n_in, config.solver)
+
+    def corner_jacobians(self, terms: RigidBodyTerms) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (k, 3), stacked point Jacobians Jc (3k x nv)) in Layout corner order."""
+        points = [terms.point(fid) for s in SIDES for fid in self.robot.corner_frames[s]]
+        return np.array([p[0] for p in points]), np.vstack([p[2] for p in points])
+
+    def build(self, terms: RigidBodyTerms, refs: WbcReferences) -> QPProblem:
+        p_corners, Jc = self.corner_jacobians(terms)
+        self._Jc = Jc
+        objectives = self.objectives(terms, refs, p_corners)
+        equalities = [K.dynamics(self.layout, terms.M, terms.h, Jc)]
+        fz_max = np.repeat([refs.load_fraction[s] * self.config.fz_max_per_corner for s in SIDES],
+                           self.layout.corners_per_foot)
+        inequalities = [self.stance_rows(terms, refs, s) for s in SIDES]
+        c = self.config
+        inequalities += [K.normal_force_bounds(self.layout, fz_max), self.friction,
+                         K.torque_limits(self.layout, terms.M, terms.h, Jc, self.tau_max),
+                         K.joint_limits(self.layout, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
+                                        c.joint_limit_horizon, c.joint_limit_qdd_max)]
+        return assemble(objectives, equalities, inequalities)
+
+    def stance_rows(self, terms: RigidBodyTerms, refs: WbcReferences, side: str):
+        foot = terms.frame(self.robot.sole_frame[side])
+        g = self.config.gains
+        a_des = -g.stance_kd * foot.twist_in_world
+        hold = refs.stance_hold.get(side)
+        if hold is not None:
+            a_des[:3] += g.stance_kp * (hold.p - foot.p_in_world)
+            a_des[3:] += g.stance_kp * T.orientation_error(hold.R, foot.R_world_frame)
+        return K.stance_foot(self.layout, foot.J, foot.Jdot_v, a_des, refs.load_fraction[side] > 0)
+
+    def objectives(self, terms: RigidBodyTerms, refs: WbcReferences, p_corners) -> list[Objective]:
+        w, L = self.config.weights, self.layout
+        objs = [T.regularization(L, w.qdd_regularization, w.force_regularization,
+                                 self.f_previous, w.force_rate)]
+        objs += self.orientation_objectives(terms, refs)
+        objs += [self.swing_objective(terms, ref, s) for s, ref in refs.swing.items() if ref is not None]
+        objs += self.balance_objectives(terms, refs)
+        objs += self.posture_objectives(terms, refs)
+        k = L.corners_per_foot
+        for sides, r_cop in refs.cop.items():
+            if r_cop is not None and any(refs.load_fraction[s] > 0 for s in sides):
+                corners = np.vstack([p_corners[SIDES.index(s) * k:(SIDES.index(s) + 1) * k] for s in sides])
+                objs.append(T.cop_task(L, sides, corners, r_cop, w.cop))
+        return objs
+
+    def orientation_objectives(self, terms, refs) -> list[Objective]:
+        g, w = self.config.gains, self.config.weights
+        out = []
+        for fid, ref, weight in ((self.robot.base_frame, refs.pelvis, w.pelvis_orientation),
+                                 (self.robot.chest_frame, FrameReference(np.zeros(3), refs.chest_R),
+                                  w.chest_orientation)):
+            f = terms.frame(fid)
+            alpha = T.frame_orientation_acceleration(ref.R, f.R_world_frame, f.twist_in_world[3:],
+                                                     ref.omega, g.orientation_kp, g.orientation_kd)
+            out.append(T.motion_task(self.layout, f.J[3:], f.Jdot_v[3:], alpha + ref.alpha, weight))
+        return out
+
+    def swing_objective(self, terms, ref: FrameReference, side: str) -> Objective:
+        g, w = self.config.gains, self.config.weights
+        f = terms.frame(self.robot.sole_frame[side])
+        a_lin = T.pd_acceleration(ref.p - f.p_in_world, ref.v - f.twist_in_world[:3], ref.a,
+                                  g.swing_kp, g.swing_kd)
+        a_ang = ref.alpha + T.frame_orientation_acceleration(
+            ref.R, f.R_world_frame, f.twist_in_world[3:], ref.omega, g.swing_kp, g.swing_kd)
+        weights = np.r_[np.full(3, w.swing_foot_linear), np.full(3, w.swing_foot_angular)]
+        return T.motion_task(self.layout, f.J, f.Jdot_v, np.r_[a_lin, a_ang], weights)
+
+    def balance_objectives(self, terms, refs) -> list[Objective]:
+        g, w, L = self.config.gains, self.config.weights, self.layout
+        out = []
+        if refs.com is not None:
+            a = T.pd_acceleration(refs.com.p - terms.com, refs.com.v - terms.v_com, refs.com.a,
+                                  g.com_kp, g.com_kd)
+            out.append(T.motion_task(L, terms.Jcom, terms.com_drift, a, np.array(w.com)))
+        if refs.pelvis_height is not None:
+            f = terms.frame(self.robot.base_frame)
+            a = T.pd_acceleration(np.array([refs.pelvis_height - f.p_in_world[2]]),
+                                  np.array([-f.twist_in_world[2]]), np.zeros(1), g.height_kp, g.height_kd)
+            out.append(T.motion_task(L, f.J[2:3], f.Jdot_v[2:3], a, w.pelvis_height))
+        k_des = -g.angular_momentum_kd * terms.hg[3:]
+        out.append(T.motion_task(L, terms.Ag[3:], terms.dAg_v[3:], k_des, w.angular_momentum))
+        for side, l_ddot in refs.leg_length_accel.items():
+            if l_ddot is not None:
+                J_l, Jdot_v_l = self.leg_length_row(terms, side)
+                out.append(T.motion_task(L, J_l, Jdot_v_l, np.array([l_ddot]), w.leg_length))
+        return out
+
+    def leg_length_row(self, terms, side: str) -> tuple[np.ndarray, np.ndarray]:
+        lk = self.legs.kinematics(terms, side)
+        return lk.J[None, :], np.array([lk.Jdot_v])
+
+    def posture_objectives(self, terms, refs) -> list[Objective]:
+        if refs.q_posture is None:
+            return []
+        g, w = self.config.gains, self.config.weights
+        q, qd = terms.q[7:], terms.v[6:]
+        qdd = T.pd_acceleration(refs.q_posture - q, -qd, np.zeros_like(q), g.posture_kp, g.posture_kd)
+        weights = np.full(len(q), w.posture)
+        weights[self.arm_v - 6] = w.arm_posture
+        return [T.joint_acceleration_task(self.layout, self.joint_v, qdd, weights)]
+
+    def solve(self, terms: RigidBodyTerms, problem: QPProblem) -> WbcOutput:
+        """Solve (raises QPFailed) and recover the joint torques from the actuated rows."""
+        solution = self.qp.solve(problem)
+        x = solution.x
+        tau = K.joint_torques(self.layout, terms.M, terms.h, self._Jc, x)
+        if self.config.compensate_joint_damping:
+            tau = tau + self.damping * terms.v[6:]
+        tau = np.clip(tau, -self.tau_max, self.tau_max)
+        self.f_previous = x[self.layout.forces].copy()
+        forces = x[self.layout.forces].reshape(-1, 3)
+        return WbcOutput(tau, x[self.layout.qdd], forces, solution, problem)
