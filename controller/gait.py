@@ -34,7 +34,8 @@ class GaitConfig:
     stance_width: float = 0.275  # μ, m (IHMC default)
     max_accel: tuple[float, float, float] = (0.4, 0.4, 0.8)  # m/s², m/s², rad/s² command slew
     max_command: tuple[float, float, float] = (2.0, 0.5, 1.0)  # |vx|, |vy|, |yaw rate| limits
-    min_step_width: float = 0.16  # m, swing foot never closer laterally to the stance foot
+    min_step_width: float = 0.14  # m, lateral sole-centre spacing never below this (soles are 0.12 wide)
+    closing_step_margin: float = 0.06  # m, nominal closing side-step stays this far above min_step_width
     max_step_width: float = 0.6  # m
     max_step_length: float = 0.85  # m, |forward/backward reach| from the stance foot
 

@@ -3,9 +3,10 @@
 Eq. (desired_step) and its offsets are exact for the lossless ALIP; a real biped loses speed
 in every touchdown collision and double support, so the closed loop settles below the
 commanded speed and at a different width (the paper notes tracking suffers from model
-inaccuracy). At each touchdown this compares what the last step achieved — the CoM's mean
-velocity over the step and the lateral foot spacing, in the heading frame — with what was
-commanded, and integrates the error into the velocity and width fed to the offsets:
+inaccuracy). At each touchdown this compares what the last stride (two steps, so the lateral sway
+cancels) achieved — the CoM's mean velocity and the mean lateral foot spacing, in the
+heading frame — with what was commanded, and integrates the error into the velocity and
+width fed to the offsets:
 
     v_eff = v_cmd + I_v,   I_v ← I_v + K_v (v_cmd − v_step)
     μ_eff = μ + I_μ,       I_μ ← I_μ + K_μ (μ − μ_step)
@@ -26,8 +27,8 @@ from quickster_hil.rotations import rotation_z
 
 @dataclass(frozen=True)
 class StepCorrectionConfig:
-    speed_gain: float = 0.4  # K_v, per step
-    width_gain: float = 0.4  # K_μ, per step
+    speed_gain: float = 0.25  # K_v, per step
+    width_gain: float = 0.25  # K_μ, per step
     max_speed_correction: float = 0.4  # m/s
     max_width_correction: float = 0.15  # m
     steady_tolerance: float = 0.03  # m/s, command change over a step still counted as steady
@@ -51,12 +52,12 @@ class StepCorrection:
         self.config = config
         self.I_v = np.zeros(2)
         self.I_mu = 0.0
-        self.last: _Touchdown | None = None
+        self.history: list[_Touchdown] = []  # the last three touchdowns
 
     def reset(self) -> None:
         self.I_v[:] = 0.0
         self.I_mu = 0.0
-        self.last = None
+        self.history = []
 
     def effective(self, v_cmd: np.ndarray, mu: float) -> tuple[np.ndarray, float]:
         """(v_eff [vx, vy, yaw_rate], μ_eff) to feed the step planner."""
@@ -64,18 +65,26 @@ class StepCorrection:
 
     def on_touchdown(self, t: float, p_com: np.ndarray, p_new_foot: np.ndarray, yaw_old_stance: float,
                      v_cmd: np.ndarray, mu: float) -> None:
-        now = _Touchdown(t, p_com.copy(), p_new_foot.copy(), yaw_old_stance, v_cmd.copy())
-        last, self.last = self.last, now
-        if last is None or now.t - last.t < 1e-3:
+        self.history = (self.history + [_Touchdown(t, p_com.copy(), p_new_foot.copy(), yaw_old_stance,
+                                                   v_cmd.copy())])[-3:]
+        if len(self.history) < 3:
             return
-        if np.max(np.abs(now.v_cmd - last.v_cmd)) > self.config.steady_tolerance:
+        first, middle, now = self.history
+        if now.t - first.t < 1e-3:
             return
-        R_h = rotation_z(last.yaw)
-        v_step = (R_h.T @ (now.p_com - last.p_com))[:2] / (now.t - last.t)
-        spacing = R_h.T @ (now.p_foot - last.p_foot)
-        mu_step = abs(spacing[1] - v_cmd[1] * (now.t - last.t))
+        if np.max(np.abs(now.v_cmd - first.v_cmd)) > self.config.steady_tolerance:
+            return
+        R_h = rotation_z(first.yaw)
+        v_stride = (R_h.T @ (now.p_com - first.p_com))[:2] / (now.t - first.t)
+        mu_stride = 0.5 * (self._width(middle, now, v_cmd) + self._width(first, middle, v_cmd))
         c = self.config
-        self.I_v = np.clip(self.I_v + c.speed_gain * (v_cmd[:2] - v_step), -c.max_speed_correction,
+        self.I_v = np.clip(self.I_v + c.speed_gain * (v_cmd[:2] - v_stride), -c.max_speed_correction,
                            c.max_speed_correction)
-        self.I_mu = float(np.clip(self.I_mu + c.width_gain * (mu - mu_step), -c.max_width_correction,
+        self.I_mu = float(np.clip(self.I_mu + c.width_gain * (mu - mu_stride), -c.max_width_correction,
                                   c.max_width_correction))
+
+    @staticmethod
+    def _width(before: _Touchdown, after: _Touchdown, v_cmd: np.ndarray) -> float:
+        """Lateral spacing of consecutive footholds minus the commanded drift |Δy − v_y Δt| [m]."""
+        spacing = rotation_z(before.yaw).T @ (after.p_foot - before.p_foot)
+        return abs(spacing[1] - v_cmd[1] * (after.t - before.t))

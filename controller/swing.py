@@ -32,6 +32,11 @@ class SwingConfig:
         check(0.0 <= self.early_contact_fraction < 1.0, "swing.early_contact_fraction", "must be in [0, 1)")
 
 
+def wrap_angle(angle: float) -> float:
+    """Angle in [−π, π) [rad]."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
 def quintic(p0, v0, a0, p1, v1, a1, tau: float) -> np.ndarray:
     """Coefficients c[0..5] (rows) of p(t) = Σ c_i tⁱ matching (p, v, a) at t = 0 and t = tau."""
     p0, v0, a0, p1, v1, a1 = (np.atleast_1d(np.asarray(z, dtype=float)) for z in (p0, v0, a0, p1, v1, a1))
@@ -71,9 +76,11 @@ class SwingTrajectory:
 
     def update(self, t: float, p_target: np.ndarray, yaw_target: float) -> FrameReference:
         """Reference at swing time t toward the current target (world x, y, z, yaw)."""
-        if t < self.config.freeze_fraction * self.duration:
-            self.target = np.r_[p_target, yaw_target]
         xy_yaw = evaluate(self._xy_yaw, t - self._t_plan)
+        if t < self.config.freeze_fraction * self.duration:
+            yaw_now = float(xy_yaw[0][2])
+            yaw_target = yaw_now + wrap_angle(yaw_target - yaw_now)  # turn the short way round
+            self.target = np.r_[p_target, yaw_target]
         horizon = self.duration - t
         if horizon > self.MIN_HORIZON:
             self._xy_yaw = quintic(*xy_yaw, self.target[[0, 1, 3]], np.zeros(3), np.zeros(3), horizon)

@@ -77,7 +77,8 @@ class Walker:
         f = terms.frame(self.robot.sole_frame[stance])
         old = self.hold.get(OTHER[stance])
         if old is not None:
-            self.correction.on_touchdown(t, terms.com, f.p_in_world, yaw_of(old.R), v_cmd, step_width)
+            width = self.feasible_width(step_width, v_cmd[1])
+            self.correction.on_touchdown(t, terms.com, f.p_in_world, yaw_of(old.R), v_cmd, width)
         self.hold[stance] = flat_pose(f.p_in_world, f.R_world_frame)
         self.leg_length.touchdown(self.legs.kinematics(terms, stance).l)
         self.swing = None
@@ -118,10 +119,10 @@ class Walker:
         return refs
 
     def feasible_width(self, step_width: float, v_y: float) -> float:
-        """μ_eff = max(μ, w_min + |v_y| T): side-stepping widens the stance so the closing step
-        (nominally μ − |v_y| T) never has to cross under the no-crossing limit w_min."""
+        """μ_eff = max(μ, w_min + margin + |v_y| T): side-stepping widens the stance so the
+        closing step (nominally μ − |v_y| T) stays clear of the no-crossing limit w_min."""
         g = self.config.gait
-        return max(step_width, g.min_step_width + 0.02 + abs(v_y) * g.T)
+        return max(step_width, g.min_step_width + g.closing_step_margin + abs(v_y) * g.T)
 
     def _double_support(self, terms, phase: GaitPhase, q_posture) -> WbcReferences:
         lead, trail = phase.stance, OTHER[phase.stance]
