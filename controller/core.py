@@ -20,6 +20,7 @@ from controller.walking import Walker, WalkingConfig
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.solver import QPFailed, QPStatus
 from controller.wbc.whole_body import WbcConfig, WholeBodyController
+from controller.timing import StageTimer
 from controller.weight_shift import WeightShift
 from quickster_hil.config import check
 from quickster_hil.model import RobotModel
@@ -77,26 +78,34 @@ class Quickster:
         self.t_last: float | None = None
         self.weight_shift: WeightShift | None = None
         self.tick = 0
+        self.timing = StageTimer()
 
     def step(self, state: RobotState, request: WalkingRequest) -> ControllerOutput:
         status = ControllerStatus(utime=state.utime, tick=self.tick, state_source=state.source)
         self.tick += 1
         if not state.valid or not is_finite(state):
             return self._damping(status, "invalid state")
+        mark = self.timing.start()
         dt = 0.0 if self.t_last is None else max(0.0, state.t - self.t_last)
         self.t_last = state.t
         self.terms.update(state.q, state.v)
+        mark("model_update")
         if not self.walker.hold:
             self.walker.latch_feet(self.terms)
         phase = self._phase(state, request, dt)
         refs = self._references(phase, request, dt)
+        mark("references")
+        problem = self.wbc.build(self.terms, refs)
+        mark("qp_build")
         try:
-            out = self.wbc.solve(self.terms, self.wbc.build(self.terms, refs))
+            out = self.wbc.solve(self.terms, problem)
         except QPFailed as exc:
             return self._qp_failed(status, str(exc))
+        mark("qp_solve")
         self.failures = 0
         self.tau_last = out.tau
         fill_status(status, self, phase, out)
+        mark("status")
         return ControllerOutput(False, out.tau, np.zeros_like(out.tau), status)
 
     def _phase(self, state: RobotState, request: WalkingRequest, dt: float) -> GaitPhase:

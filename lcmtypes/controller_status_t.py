@@ -10,11 +10,11 @@ import struct
 class controller_status_t(object):
     """ CONTROLLER_STATUS: everything needed to understand one controller tick. """
 
-    __slots__ = ["utime", "tick", "state_source", "safety_state", "fsm_state", "support_side", "step_count", "time_in_state", "step_duration", "alip_x", "alip_y", "alip_L_x", "alip_L_y", "alip_predicted", "pendulum_base_in_world", "touchdown_desired_in_world", "swing_foot_desired_in_world", "leg_length_phase", "leg_length", "leg_length_desired_accel", "cop_desired_in_world", "cop_measured_in_world", "com_position_in_world", "com_velocity_in_world", "velocity_command", "qp_status", "qp_iterations", "qp_solve_time_ms", "tick_time_ms", "num_channels", "channel", "received", "decode_errors"]
+    __slots__ = ["utime", "tick", "state_source", "safety_state", "message", "fsm_state", "support_side", "step_count", "time_in_state", "step_duration", "alip_x", "alip_y", "alip_L_x", "alip_L_y", "alip_predicted", "pendulum_base_in_world", "touchdown_desired_in_world", "swing_foot_desired_in_world", "leg_length_phase", "leg_length", "leg_length_desired_accel", "cop_desired_in_world", "cop_measured_in_world", "com_position_in_world", "com_velocity_in_world", "velocity_command", "qp_status", "qp_iterations", "qp_solve_time_ms", "tick_time_ms", "num_channels", "channel", "received", "decode_errors"]
 
-    __typenames__ = ["int64_t", "int32_t", "string", "string", "string", "int8_t", "int32_t", "double", "double", "double", "double", "double", "double", "double", "double", "double", "double", "string", "double", "double", "double", "double", "double", "double", "double", "int8_t", "int32_t", "double", "double", "int32_t", "string", "int32_t", "int32_t"]
+    __typenames__ = ["int64_t", "int32_t", "string", "string", "string", "string", "int8_t", "int32_t", "double", "double", "double", "double", "double", "double", "double", "double", "double", "double", "string", "double", "double", "double", "double", "double", "double", "double", "int8_t", "int32_t", "double", "double", "int32_t", "string", "int32_t", "int32_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, [4], [3], [3], [3], None, None, None, [3], [3], [3], [3], [3], None, None, None, None, None, ["num_channels"], ["num_channels"], ["num_channels"]]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, [4], [3], [3], [3], None, None, None, [3], [3], [3], [3], [3], None, None, None, None, None, ["num_channels"], ["num_channels"], ["num_channels"]]
 
     def __init__(self):
         self.utime = 0
@@ -37,9 +37,15 @@ class controller_status_t(object):
         LCM Type: string
         """
 
-        self.fsm_state = ""
+        self.message = ""
         """
         "disarmed" | "armed" | "hold" | "damping"
+        LCM Type: string
+        """
+
+        self.fsm_state = ""
+        """
+        why, when not plainly walking (QP failure, safe mode reason)
         LCM Type: string
         """
 
@@ -210,6 +216,10 @@ class controller_status_t(object):
         buf.write(struct.pack('>I', len(__safety_state_encoded)+1))
         buf.write(__safety_state_encoded)
         buf.write(b"\0")
+        __message_encoded = self.message.encode('utf-8')
+        buf.write(struct.pack('>I', len(__message_encoded)+1))
+        buf.write(__message_encoded)
+        buf.write(b"\0")
         __fsm_state_encoded = self.fsm_state.encode('utf-8')
         buf.write(struct.pack('>I', len(__fsm_state_encoded)+1))
         buf.write(__fsm_state_encoded)
@@ -256,6 +266,8 @@ class controller_status_t(object):
         self.state_source = buf.read(__state_source_len)[:-1].decode('utf-8', 'replace')
         __safety_state_len = struct.unpack('>I', buf.read(4))[0]
         self.safety_state = buf.read(__safety_state_len)[:-1].decode('utf-8', 'replace')
+        __message_len = struct.unpack('>I', buf.read(4))[0]
+        self.message = buf.read(__message_len)[:-1].decode('utf-8', 'replace')
         __fsm_state_len = struct.unpack('>I', buf.read(4))[0]
         self.fsm_state = buf.read(__fsm_state_len)[:-1].decode('utf-8', 'replace')
         self.support_side, self.step_count, self.time_in_state, self.step_duration, self.alip_x, self.alip_y, self.alip_L_x, self.alip_L_y = struct.unpack(">bidddddd", buf.read(53))
@@ -283,7 +295,7 @@ class controller_status_t(object):
     @staticmethod
     def _get_hash_recursive(parents):
         if controller_status_t in parents: return 0
-        tmphash = (0xd4d0ff452ff55db4) & 0xffffffffffffffff
+        tmphash = (0xc83e84ca04a3dbb6) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

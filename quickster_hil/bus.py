@@ -46,6 +46,7 @@ class ChannelStats:
     decode_errors: int = 0  # dropped: undecodable or rejected by the validator
     last_error: str = ""
     last_receive_wall: float = 0.0  # time.monotonic() of the last good message
+    last_arrival_perf: float = 0.0  # time.perf_counter() when the last message (good or bad) arrived
 
 
 @dataclass
@@ -71,6 +72,7 @@ class Bus:
         stats = self.stats.setdefault(channel, ChannelStats())
 
         def on_message(_channel: str, data: bytes) -> None:
+            stats.last_arrival_perf = time.perf_counter()
             try:
                 msg = msg_type.decode(data)
                 if validate is not None:

@@ -1,0 +1,30 @@
+"""Controller process configuration: the Quickster core's config plus the node's own."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from controller.core import QuicksterConfig
+from quickster_hil import config
+from quickster_hil.config import check
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    shutdown_damping_cycles: int = 50  # damping commands sent on SIGINT/SIGTERM before exiting
+    shutdown_damping_period: float = 0.002  # s between them when no state arrives to answer
+    heartbeat_hz: float = 10.0
+
+    def __post_init__(self) -> None:
+        check(self.shutdown_damping_cycles >= 1, "node.shutdown_damping_cycles", "must be >= 1")
+        check(self.heartbeat_hz > 0, "node.heartbeat_hz", "must be > 0")
+
+
+@dataclass(frozen=True)
+class ControllerConfig(QuicksterConfig):
+    node: NodeConfig = field(default_factory=NodeConfig)
+
+
+def load_config(path: str | Path | None, overrides: dict | None = None) -> ControllerConfig:
+    return config.load(ControllerConfig, path, overrides)
