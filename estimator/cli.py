@@ -31,11 +31,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--print-config", action="store_true", help="print the resolved config and exit")
 
 
-def main(args: argparse.Namespace) -> int:
+def resolve_config(args: argparse.Namespace):
+    """The resolved config (the launcher writes it next to a run's outputs)."""
     from estimator.config import load_config
 
+    return load_config(args.config, parse_overrides(args.set))
+
+
+def main(args: argparse.Namespace) -> int:
     try:
-        config = load_config(args.config, parse_overrides(args.set))
+        config = resolve_config(args)
     except ConfigError as exc:
         print(f"estimator: {exc}", file=sys.stderr)
         return 2
