@@ -31,12 +31,12 @@ class Phase(str, Enum):
 @dataclass(frozen=True)
 class LegLengthConfig:
     l_max_fraction: float = 0.985  # l_max / fully straight length (keeps the knee off singularity)
-    straighten_accel: float = 1.0  # l̈_str, m/s² (paper: constant; keeps |z̈_com| well under 0.1 g)
+    straighten_accel: float = 1.0  # l̈_str, m/s² (constant, as in the paper)
     # l̈_cl, m/s² (applied as −l̈_cl). The paper's collapse offsets the rise of toe-off; with flat
     # stance feet it only adds CoM fall speed at touchdown (a collision loss), so it is small here.
     collapse_accel: float = 0.3
     beta: float = 0.8  # fraction of stance time after which the leg collapses
-    straighten_distance: float = 0.06  # m, CoM behind the stance foot at which straightening starts
+    straighten_distance: float = 0.0  # m, CoM behind the stance foot at which straightening starts (0: mid-stance)
     kp: float = 200.0  # 1/s², length hold
     kd: float = 30.0  # 1/s
     max_speed: float = 0.3  # m/s, |l̇| limit while straightening/collapsing

@@ -48,3 +48,61 @@ def cop_in_world(p_sole_in_world: np.ndarray, R_world_sole: np.ndarray, r_in_sol
 def effective_omega(omega: float, config: RollingContactConfig) -> float:
     """ẍ = ω²(1 − α) x (Eq. rolling_contact_dynamics): the pendulum's ω √(1 − α) [1/s]."""
     return omega * np.sqrt(1.0 - config.alpha) if config.enabled else omega
+
+
+def predict_rolling(x: float, xdot: float, omega: float, dT: float, alpha: float,
+                    r_min: float, r_max: float) -> tuple[float, float]:
+    """ALIP propagation with the clamped rolling CoP r = clip(α x, r_min, r_max) [m, m/s].
+
+    ẍ = ω² (x − r): inside |α x| bounds this is ẍ = ω²(1 − α) x (Eq. rolling_contact_dynamics);
+    with the CoP clamped at the heel or toe it is the plain LIP about that point. Each piece is
+    exact (cosh/sinh), with closed-form crossing times, so the prediction stays consistent with
+    the CoP the QP is asked for. xdot is the ALIP velocity L/(mΔz).
+    """
+    x_lo, x_hi = r_min / alpha, r_max / alpha
+    t_left = dT
+    for _ in range(6):  # heel → rolling → toe is 3 pieces; turning back adds a few
+        if t_left <= 1e-12:
+            break
+        w, pivot, lo, hi = _region(x, xdot, omega, alpha, x_lo, x_hi, r_min, r_max)
+        u = x - pivot
+        t_seg = min(t_left, _exit_time(u, xdot, w, lo - pivot, hi - pivot))
+        c, s = np.cosh(w * t_seg), np.sinh(w * t_seg)
+        x, xdot = pivot + c * u + s * xdot / w, w * s * u + c * xdot
+        t_left -= t_seg
+        if t_left > 1e-12:  # on a boundary now: snap to it so the next piece starts there
+            x = lo if abs(x - lo) < abs(x - hi) else hi
+    return float(x), float(xdot)
+
+
+def _region(x, xdot, omega, alpha, x_lo, x_hi, r_min, r_max):
+    """(ω of the piece, CoP pivot, lower and upper x bound) of the piece x is (heading) in."""
+    eps = 1e-12
+    if x > x_hi + eps or (abs(x - x_hi) <= eps and xdot >= 0.0):
+        return omega, r_max, x_hi, np.inf
+    if x < x_lo - eps or (abs(x - x_lo) <= eps and xdot <= 0.0):
+        return omega, r_min, -np.inf, x_lo
+    return omega * np.sqrt(1.0 - alpha), 0.0, x_lo, x_hi
+
+
+def _exit_time(u: float, udot: float, w: float, lo: float, hi: float) -> float:
+    """First t > 0 at which u(t) = A e^{wt} + B e^{−wt} leaves (lo, hi); inf if never [s]."""
+    A, B = 0.5 * (u + udot / w), 0.5 * (u - udot / w)
+    t_best = np.inf
+    for X in (lo, hi):
+        if not np.isfinite(X):
+            continue
+        for z in _roots_in_z(A, B, X):  # A z² − X z + B = 0, z = e^{wt} > 1
+            if z > 1.0 + 1e-12:
+                t_best = min(t_best, np.log(z) / w)
+    return t_best
+
+
+def _roots_in_z(A: float, B: float, X: float) -> list[float]:
+    if abs(A) < 1e-12:
+        return [B / X] if abs(X) > 1e-12 else []
+    disc = X * X - 4.0 * A * B
+    if disc < 0.0:
+        return []
+    r = np.sqrt(disc)
+    return [(X - r) / (2 * A), (X + r) / (2 * A)]

@@ -14,7 +14,7 @@ import numpy as np
 
 from controller import alip
 from controller.gait import GaitConfig
-from controller.rolling_contact import RollingContactConfig, effective_omega
+from controller.rolling_contact import RollingContactConfig, effective_omega, predict_rolling
 from quickster_hil.config import check
 from quickster_hil.rotations import rotation_z
 
@@ -24,13 +24,21 @@ class AlipConfig:
     dz: float = 0.95  # Δz, m (IHMC default pendulum height)
     lam: float = 0.0  # λ, closed-loop pole; 0 = deadbeat (IHMC default)
     offsets: str = "exact"  # "exact" (periodic-orbit offsets) | "paper" (Eq. step-offset)
-    rolling_omega: bool = True  # with rolling contact, predict with ω√(1 − α) (Eq. rolling_contact_dynamics)
+    # How the sagittal prediction accounts for the rolling CoP (when rolling contact is on):
+    # "piecewise": exact propagation with r = clip(α x, heel, toe) (rolling_contact.predict_rolling);
+    # "effective_omega": ω√(1 − α) throughout (Eq. rolling_contact_dynamics, ignores the clamp);
+    # "none": the paper's Eq. (alip_step_to_step) with the CoP at the pendulum base.
+    # Default "none": with the CoP rolling toward the CoM the real pendulum diverges more slowly
+    # than predicted, which errs on the stable side; the step correction removes the speed bias.
+    rolling_prediction: str = "none"
     measured_height: bool = False  # Δz from the CoM height above the stance sole instead of `dz`
 
     def __post_init__(self) -> None:
         check(0.0 <= self.lam < 1.0, "alip.lam", "must be in [0, 1)")
         check(0.3 < self.dz < 2.0, "alip.dz", "must be in (0.3, 2) m")
         check(self.offsets in ("exact", "paper"), "alip.offsets", "must be 'exact' or 'paper'")
+        check(self.rolling_prediction in ("piecewise", "effective_omega", "none"), "alip.rolling_prediction",
+              "must be 'piecewise', 'effective_omega' or 'none'")
 
 
 @dataclass
@@ -41,11 +49,15 @@ class StepPlan:
     alip_predicted: np.ndarray  # at touchdown
     touchdown_in_world: np.ndarray  # m
     touchdown_yaw: float  # rad
+    clamp_error: float = 0.0  # m, how far the law's step was moved to fit the kinematic limits
 
 
 class StepPlanner:
-    def __init__(self, alip_config: AlipConfig, gait: GaitConfig, rolling: RollingContactConfig, mass: float):
+    def __init__(self, alip_config: AlipConfig, gait: GaitConfig, rolling: RollingContactConfig, mass: float,
+                 cop_limits: tuple[float, float]):
         self.config, self.gait, self.rolling, self.m = alip_config, gait, rolling, mass
+        self.cop_limits = cop_limits  # m, rolling CoP range along the sole (heel, toe), sole frame
+        self.piecewise = rolling.enabled and alip_config.rolling_prediction == "piecewise"
         self.set_height(alip_config.dz)
 
     def set_height(self, dz: float) -> None:
@@ -54,8 +66,9 @@ class StepPlanner:
         self.dz = dz
         omega = alip.omega_of(dz)
         # Rolling contact moves the CoP heel-to-toe only, so only the sagittal pendulum lengthens.
-        omega_x = effective_omega(omega, rolling) if alip_config.rolling_omega else omega
-        omega_y = effective_omega(omega, rolling) if alip_config.rolling_omega and rolling.lateral else omega
+        effective = alip_config.rolling_prediction == "effective_omega"
+        omega_x = effective_omega(omega, rolling) if effective else omega
+        omega_y = effective_omega(omega, rolling) if effective and rolling.lateral else omega
         self.omega = np.array([omega_x, omega_y])  # [sagittal, lateral] ω, 1/s
         self.k_p = np.array([alip.touchdown_gain(w, gait.T, alip_config.lam) for w in self.omega])
 
@@ -81,7 +94,11 @@ class StepPlanner:
         r_h, L_h = R_h.T @ r, R_h.T @ L
         x, y, L_x, L_y = r_h[0], r_h[1], L_h[0], L_h[1]
         dT = max(0.0, time_to_touchdown)
-        x_T, L_y_T = alip.predict(x, L_y, w_x, m, dz, dT)
+        if self.piecewise:
+            x_T, xdot_T = predict_rolling(x, L_y / (m * dz), w_x, dT, self.rolling.alpha, *self.cop_limits)
+            L_y_T = m * dz * xdot_T
+        else:
+            x_T, L_y_T = alip.predict(x, L_y, w_x, m, dz, dT)
         y_T, neg_L_x_T = alip.predict(y, -L_x, w_y, m, dz, dT)  # lateral: (y, −L_x) obeys the same map
         turn = v_d[2] * self.gait.T
         R_turn = rotation_z(turn)[:2, :2]
@@ -89,11 +106,11 @@ class StepPlanner:
         sp_x, sp_y, sw = self.offsets(v_d, step_width, swing_side)
         x_next, _ = alip.next_state_from_prediction(L_next[0], L_next[1], m, dz, self.k_p[0], sp_x, sp_y, sw)
         _, y_next = alip.next_state_from_prediction(L_next[0], L_next[1], m, dz, self.k_p[1], sp_x, sp_y, sw)
-        step_in_heading = np.array([x_T, y_T]) - R_turn @ np.array([x_next, y_next])
-        step_in_heading = self.clamp(step_in_heading, swing_side)
+        desired = np.array([x_T, y_T]) - R_turn @ np.array([x_next, y_next])
+        step_in_heading = self.clamp(desired, swing_side)
         touchdown = p_stance + R_h @ np.array([step_in_heading[0], step_in_heading[1], 0.0])
         return StepPlan(np.array([x, y, L_x, L_y]), np.array([x_T, y_T, -neg_L_x_T, L_y_T]),
-                        touchdown, yaw_stance + turn)
+                        touchdown, yaw_stance + turn, float(np.linalg.norm(desired - step_in_heading)))
 
     def clamp(self, step: np.ndarray, swing_side: str) -> np.ndarray:
         """Kinematic limits in the stance heading frame: reach, and no leg crossing."""

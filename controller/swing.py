@@ -25,6 +25,11 @@ class SwingConfig:
     freeze_fraction: float = 0.85  # the target stops moving after this fraction of swing
     early_contact_fraction: float = 0.5  # contact after this fraction of swing = touchdown
     max_extension: float = 0.25  # s, longest late extension before touchdown is forced
+    # Swing speed-up: when the step law's target is clamped by reach or the no-crossing limit by
+    # more than this, the foot lands as early as allowed, so the next step starts sooner.
+    speed_up_clamp_distance: float = 0.04  # m
+    min_swing_duration: float = 0.3  # s, a sped-up swing still lasts at least this
+    min_remaining: float = 0.12  # s, and never lands sooner than this after the speed-up
 
     def __post_init__(self) -> None:
         check(self.height > 0, "swing.height", "must be > 0")
@@ -73,6 +78,11 @@ class SwingTrajectory:
         self._z = quintic(z0, 0.0, 0.0, z0 + config.height, 0.0, 0.0, 0.5 * duration)
         self._z_t0, self._z_descending = 0.0, False
         self.target = np.r_[self.p_start, yaw_start]
+
+    def speed_up(self, t: float) -> None:
+        """Shorten the swing to land as soon as allowed (never lengthens it)."""
+        c = self.config
+        self.duration = min(self.duration, max(c.min_swing_duration, t + c.min_remaining))
 
     def update(self, t: float, p_target: np.ndarray, yaw_target: float) -> FrameReference:
         """Reference at swing time t toward the current target (world x, y, z, yaw)."""

@@ -57,10 +57,11 @@ def flat_pose(p: np.ndarray, R: np.ndarray) -> FrameReference:
 class Walker:
     def __init__(self, robot: RobotModel, config: WalkingConfig, legs: LegGeometry):
         self.robot, self.config, self.legs = robot, config, legs
-        self.planner = StepPlanner(config.alip, config.gait, config.rolling_contact, robot.total_mass)
+        self.sole = robot.files.config.sole
+        half = self.sole.length / 2 - config.rolling_contact.margin
+        self.planner = StepPlanner(config.alip, config.gait, config.rolling_contact, robot.total_mass, (-half, half))
         self.leg_length = LegLengthController(config.leg_length, legs.full_length)
         self.correction = StepCorrection(config.step_correction)
-        self.sole = robot.files.config.sole
         self.hold: dict[str, FrameReference] = {}
         self.swing: SwingTrajectory | None = None
         self.status = WalkingStatus()
@@ -77,7 +78,7 @@ class Walker:
         f = terms.frame(self.robot.sole_frame[stance])
         old = self.hold.get(OTHER[stance])
         if old is not None:
-            width = self.feasible_width(step_width, v_cmd[1])
+            width = self.feasible_width(step_width, max(abs(v_cmd[1]), abs(self.correction.v_stride[1])))
             self.correction.on_touchdown(t, terms.com, f.p_in_world, yaw_of(old.R), v_cmd, width)
         self.hold[stance] = flat_pose(f.p_in_world, f.R_world_frame)
         self.leg_length.touchdown(self.legs.kinematics(terms, stance).l)
@@ -101,10 +102,13 @@ class Walker:
             self.on_lift_off(terms, swing)
         hold = self.hold[stance]
         k_com = terms.hg[3:]
-        time_left = self.config.gait.swing_duration - phase.t_swing
-        v_eff, width_eff = self.correction.effective(v_d, self.feasible_width(step_width, v_d[1]))
+        time_left = self.swing.duration - phase.t_swing
+        drift = max(abs(v_d[1]), abs(self.correction.v_stride[1]))
+        v_eff, width_eff = self.correction.effective(v_d, self.feasible_width(step_width, drift))
         plan = self.planner.plan(terms.com, terms.v_com, k_com, hold.p, yaw_of(hold.R), time_left,
                                  v_eff, width_eff, swing)
+        if plan.clamp_error > self.config.swing.speed_up_clamp_distance:
+            self.swing.speed_up(phase.t_swing)
         swing_ref = self.swing.update(phase.t_swing, plan.touchdown_in_world, plan.touchdown_yaw)
         l_ddot = self._leg_length(terms, stance, phase, plan.alip_now[0])
         yaw = _mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R))
@@ -119,8 +123,9 @@ class Walker:
         return refs
 
     def feasible_width(self, step_width: float, v_y: float) -> float:
-        """μ_eff = max(μ, w_min + margin + |v_y| T): side-stepping widens the stance so the
-        closing step (nominally μ − |v_y| T) stays clear of the no-crossing limit w_min."""
+        """μ_eff = max(μ, w_min + margin + |v_y| T): side-stepping (commanded, or a drift after a
+        push) widens the stance so the closing step (nominally μ − |v_y| T) stays clear of the
+        no-crossing limit w_min, where the step law could not act."""
         g = self.config.gait
         return max(step_width, g.min_step_width + g.closing_step_margin + abs(v_y) * g.T)
 

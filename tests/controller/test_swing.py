@@ -1,0 +1,59 @@
+"""Swing trajectory re-planned toward a moving target (DESIGN §5 pitfall)."""
+
+import numpy as np
+import pytest
+
+from controller.swing import SwingConfig, SwingTrajectory, evaluate, quintic, wrap_angle
+
+
+def test_quintic_meets_its_boundary_conditions():
+    c = quintic(0.1, -0.2, 0.3, 1.0, 0.5, -0.4, 0.7)
+    for t, expected in ((0.0, (0.1, -0.2, 0.3)), (0.7, (1.0, 0.5, -0.4))):
+        np.testing.assert_allclose([float(v[0]) for v in evaluate(c, t)], expected, atol=1e-12)
+
+
+def run_swing(targets, dt=0.001, duration=0.55):
+    swing = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, duration)
+    refs = []
+    for k in range(int(duration / dt) + 1):
+        refs.append(swing.update(k * dt, *targets(k * dt)))
+    return swing, refs
+
+
+def test_lands_on_target_at_the_apex_height_in_between():
+    _, refs = run_swing(lambda t: (np.array([0.3, -0.05, 0.0]), 0.2))
+    end = refs[-1]
+    np.testing.assert_allclose(end.p, [0.3, -0.05, 0.0], atol=2e-3)
+    assert max(r.p[2] for r in refs) == pytest.approx(SwingConfig().height, abs=5e-3)
+    assert end.v[2] == pytest.approx(-SwingConfig().touchdown_speed, abs=0.05)
+    assert np.arctan2(end.R[1, 0], end.R[0, 0]) == pytest.approx(0.2, abs=1e-3)
+
+
+def test_a_target_jump_mid_swing_keeps_position_and_velocity_continuous():
+    _, refs = run_swing(lambda t: (np.array([0.3 if t < 0.3 else 0.45, 0.0, 0.0]), 0.0))
+    p = np.array([r.p for r in refs])
+    v = np.array([r.v for r in refs])
+    assert np.max(np.linalg.norm(np.diff(p, axis=0), axis=1)) < 0.01  # no jump at t = 0.3
+    assert np.max(np.linalg.norm(np.diff(v, axis=0), axis=1)) < 0.05
+    np.testing.assert_allclose(refs[-1].p[:2], [0.45, 0.0], atol=2e-3)
+
+
+def test_target_frozen_late_in_swing():
+    swing, refs = run_swing(lambda t: (np.array([0.3 if t < 0.5 else 0.6, 0.0, 0.0]), 0.0))
+    assert refs[-1].p[0] == pytest.approx(0.3, abs=2e-3)  # moved after freeze_fraction: ignored
+
+
+def test_yaw_turns_the_short_way_across_pi():
+    swing = SwingTrajectory(SwingConfig(), np.zeros(3), 3.0, 0.55)
+    yaws = [np.arctan2(r.R[1, 0], r.R[0, 0]) for r in
+            (swing.update(k * 0.001, np.zeros(3), -3.0) for k in range(551))]
+    assert wrap_angle(yaws[-1] - (-3.0)) == pytest.approx(0.0, abs=1e-3)
+    assert max(abs(wrap_angle(b - a)) for a, b in zip(yaws, yaws[1:])) < 0.01
+
+
+def test_speed_up_shortens_but_never_lengthens():
+    swing = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, 0.55)
+    swing.speed_up(0.1)
+    assert swing.duration == pytest.approx(SwingConfig().min_swing_duration)
+    swing.speed_up(0.4)
+    assert swing.duration == pytest.approx(SwingConfig().min_swing_duration)
