@@ -4,7 +4,9 @@
 Drives the pure Quickster core with MuJoCo in-process (truth state, no LCM, so only the
 controller is measured): stand, then walk at --vx. Each tick also does exactly the node's
 message work — decode + validate a STATE_ESTIMATE, encode JOINT_COMMAND and CONTROLLER_STATUS —
-timed as "io". Prints p50/p99/max per stage in ms. Benchmark only: it asserts nothing.
+timed as "io". Prints p50/p99/max per stage in ms ("total_cpu": the tick's thread CPU time,
+which leaves out the time the OS gave to other processes on a shared machine), then the QP's
+iteration counts and statuses. Benchmark only: it asserts nothing.
 
     python tools/bench_controller.py [--seconds 10] [--vx 0.5]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections import Counter
 
 import mujoco
 import numpy as np
@@ -21,6 +24,7 @@ import lcmtypes
 from controller import messages
 from controller.core import Quickster, WalkingRequest
 from controller.state import from_message
+from controller.wbc.solver import QPStatus
 from quickster_hil import validate
 from quickster_hil.model import load_model
 from quickster_hil.robot import SIDES
@@ -43,7 +47,7 @@ def estimate_message(m, d, names, foot_geoms) -> bytes:
     return msg.encode()
 
 
-def run(seconds: float, vx: float) -> dict[str, list[float]]:
+def run(seconds: float, vx: float) -> tuple[dict[str, list[float]], list[int], Counter]:
     robot = load_model()
     core = Quickster(robot)
     m = mujoco.MjModel.from_xml_path(str(robot.files.scene_path))
@@ -53,9 +57,11 @@ def run(seconds: float, vx: float) -> dict[str, list[float]]:
     foot_geoms = {s: m.geom(f"{s}_sole_geom").id for s in SIDES}
     check = validate.make_state_estimate(robot.joint_names)
     samples: dict[str, list[float]] = {}
+    iterations: list[int] = []
+    statuses: Counter = Counter()
     for k in range(int(seconds * 1000)):
         data = estimate_message(m, d, robot.joint_names, foot_geoms)
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.thread_time()
         msg = lcmtypes.state_estimate_t.decode(data)
         check(msg)
         state = from_message(msg, "estimate")
@@ -64,18 +70,21 @@ def run(seconds: float, vx: float) -> dict[str, list[float]]:
         t_core = time.perf_counter()
         messages.joint_command(out, robot.joint_names, msg.utime, msg.utime).encode()
         messages.controller_status(out.status, 0.0, {}).encode()
-        t_out = time.perf_counter()
+        t_out, cpu_out = time.perf_counter(), time.thread_time()
         if k > 500:  # skip warm-up
             for stage, ms in core.timing.last.items():
                 samples.setdefault(stage, []).append(ms)
             samples.setdefault("io", []).append(((t_in - t0) + (t_out - t_core)) * 1e3)
             samples.setdefault("total", []).append((t_out - t0) * 1e3)
+            samples.setdefault("total_cpu", []).append((cpu_out - cpu0) * 1e3)
+            iterations.append(out.status.qp_iterations)
+            statuses[QPStatus(out.status.qp_status).name] += 1
         d.ctrl[:] = out.tau if not out.damping else -out.kd * d.qvel[6:]
         for _ in range(2):
             mujoco.mj_step(m, d)
     if d.qpos[2] < 0.6:
         print(f"warning: the robot fell at t = {d.time:.2f} s; timings include the fall")
-    return samples
+    return samples, iterations, statuses
 
 
 def main() -> None:
@@ -83,12 +92,15 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--vx", type=float, default=0.5)
     args = parser.parse_args()
-    samples = run(args.seconds, args.vx)
+    samples, iterations, statuses = run(args.seconds, args.vx)
     print(f"controller tick, walking at {args.vx} m/s ({len(samples['total'])} ticks), ms:")
     print(f"  {'stage':14s} {'p50':>7s} {'p99':>7s} {'max':>7s}")
     for stage, values in samples.items():
         v = np.array(values)
         print(f"  {stage:14s} {np.percentile(v, 50):7.3f} {np.percentile(v, 99):7.3f} {v.max():7.3f}")
+    it = np.array(iterations)
+    print(f"QP iterations p50 {np.percentile(it, 50):.0f}, p99 {np.percentile(it, 99):.0f}, max {it.max()}; "
+          f"status {dict(statuses)}")
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ left corners then right corners, each [fx, fy, fz] in N.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from quickster_hil.robot import SIDES
 
@@ -16,19 +17,19 @@ class Layout:
     nv: int
     corners_per_foot: int = 4
 
-    @property
+    @cached_property
     def num_corners(self) -> int:
         return len(SIDES) * self.corners_per_foot
 
-    @property
+    @cached_property
     def n(self) -> int:
         return self.nv + 3 * self.num_corners
 
-    @property
+    @cached_property
     def qdd(self) -> slice:
         return slice(0, self.nv)
 
-    @property
+    @cached_property
     def forces(self) -> slice:
         return slice(self.nv, self.n)
 
@@ -37,6 +38,3 @@ class Layout:
         start = self.nv + 3 * self.corners_per_foot * SIDES.index(side)
         return slice(start, start + 3 * self.corners_per_foot)
 
-    def corner_index(self, side: str, corner: int) -> int:
-        """Global corner number (0..num_corners-1)."""
-        return SIDES.index(side) * self.corners_per_foot + corner

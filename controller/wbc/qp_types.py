@@ -1,9 +1,11 @@
-"""The QP as values: objectives, constraints, and the plain assembler that sums them.
+"""The QP as values: costs, constraints, and the plain assembler that sums them.
 
-Decision variables x = [q̈ (nv), f (3 per sole corner, world frame)]. Each task contributes
-an `Objective` over the whole x; constraints are `Equality` (A x = b) and `Inequality`
-(l ≤ C x ≤ u) values; `assemble` stacks them into a `QPProblem` that tests can inspect and
-the solver solves (DESIGN §5, STYLE "The QP as values").
+Decision variables x = [q̈ (nv), f (3 per sole corner, world frame)]. Every piece names the
+contiguous block `at` of x it acts on (a slice, all of x by default), so a task on q̈ carries
+only its q̈ columns. Costs are `Objective` (½ yᵀ H y + cᵀ y) or `Residual` (½ ‖J y − r‖²_W, a
+task in least-squares form); constraints are `Equality` (A y = b) and `Inequality`
+(l ≤ C y ≤ u). `assemble` sums the costs and stacks the constraints into a `QPProblem` that
+tests can inspect and the solver solves (DESIGN §5, STYLE "The QP as values").
 """
 
 from __future__ import annotations
@@ -13,39 +15,47 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 INF = 1e20  # proxsuite's "no bound"
+ALL = slice(None)
 
 
 class Objective(NamedTuple):
-    """½ xᵀ H x + cᵀ x over the QP variables."""
+    """½ yᵀ H y + cᵀ y over y = x[at]; H is (m, m), or (m,) holding a diagonal H."""
 
     H: np.ndarray
     c: np.ndarray
+    at: slice = ALL
+
+
+class Residual(NamedTuple):
+    """½ ‖J y − r‖²_W over y = x[at], W = diag(w): the Objective H = Jᵀ W J, c = −Jᵀ W r."""
+
+    J: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    at: slice = ALL
 
 
 class Equality(NamedTuple):
-    """A x = b."""
+    """A y = b over y = x[at]."""
 
     A: np.ndarray
     b: np.ndarray
+    at: slice = ALL
 
 
 class Inequality(NamedTuple):
-    """l ≤ C x ≤ u (rows with l = u are equalities that can be switched off with ±INF)."""
+    """l ≤ C y ≤ u over y = x[at] (rows with l = u are equalities that ±INF switches off)."""
 
     C: np.ndarray
     l: np.ndarray
     u: np.ndarray
-
-
-class Bounds(NamedTuple):
-    """lb ≤ x ≤ ub, element-wise."""
-
-    lb: np.ndarray
-    ub: np.ndarray
+    at: slice = ALL
 
 
 class QPProblem(NamedTuple):
-    """min ½ xᵀ H x + gᵀ x  s.t.  A x = b,  l ≤ C x ≤ u,  lb ≤ x ≤ ub (None: no bounds)."""
+    """min ½ xᵀ H x + gᵀ x  s.t.  A x = b,  l ≤ C x ≤ u,  lb ≤ x ≤ ub (None: no bounds).
+
+    A fresh value every tick: nothing in it is reused or overwritten by the next build."""
 
     H: np.ndarray
     g: np.ndarray
@@ -54,33 +64,65 @@ class QPProblem(NamedTuple):
     C: np.ndarray
     l: np.ndarray
     u: np.ndarray
-    lb: np.ndarray
-    ub: np.ndarray
+    lb: np.ndarray | None
+    ub: np.ndarray | None
 
 
-def least_squares(J: np.ndarray, r: np.ndarray, weight: float | np.ndarray) -> Objective:
-    """min ½ ‖J x − r‖²_W as an Objective: H = Jᵀ W J, c = −Jᵀ W r (W diagonal)."""
-    W = np.asarray(weight, dtype=float)
-    WJ = J * W[:, None] if W.ndim else J * W
-    return Objective(J.T @ WJ, -(WJ.T @ r))
+def assemble(n: int, costs: Sequence[Objective | Residual], equalities: Sequence[Equality],
+             inequalities: Sequence[Inequality]) -> QPProblem:
+    """Sum the costs over x ∈ ℝⁿ and stack the constraints (rows in the order given)."""
+    H, g = sum_costs(n, costs)
+    A, b = _stack(n, equalities)
+    C, l, u = _stack(n, inequalities)
+    return QPProblem(H, g, A, b, C, l, u, None, None)
 
 
-def assemble(objectives: Sequence[Objective], equalities: Sequence[Equality],
-             inequalities: Sequence[Inequality], bounds: Bounds | None = None) -> QPProblem:
-    """Sum the objectives and stack the constraints."""
-    H = objectives[0].H.copy()
-    g = objectives[0].c.copy()
-    for obj in objectives[1:]:
-        H += obj.H
-        g += obj.c
-    A = np.vstack([e.A for e in equalities])
-    b = np.concatenate([e.b for e in equalities])
-    C = np.vstack([i.C for i in inequalities])
-    l = np.concatenate([i.l for i in inequalities])
-    u = np.concatenate([i.u for i in inequalities])
-    lb, ub = (bounds.lb, bounds.ub) if bounds is not None else (None, None)
-    return QPProblem(H, g, A, b, C, l, u, lb, ub)
+def sum_costs(n: int, costs: Sequence[Objective | Residual]) -> tuple[np.ndarray, np.ndarray]:
+    """(H, g) of ½ xᵀ H x + gᵀ x = Σ costs; the residuals on one block are summed together."""
+    H, g = np.zeros((n, n)), np.zeros(n)
+    residuals: dict[tuple, list[Residual]] = {}
+    for cost in costs:
+        if isinstance(cost, Residual):
+            residuals.setdefault(cost.at.indices(n), []).append(cost)
+        else:
+            add_objective(H, g, cost)
+    for group in residuals.values():
+        add_residuals(H, g, group)
+    return H, g
 
 
-def objective_value(obj: Objective, x: np.ndarray) -> float:
-    return float(0.5 * x @ obj.H @ x + obj.c @ x)
+def add_objective(H: np.ndarray, g: np.ndarray, obj: Objective) -> None:
+    """H[at, at] += obj.H, g[at] += obj.c (in place)."""
+    if obj.H.ndim == 1:
+        start, stop, _ = obj.at.indices(len(g))
+        n1 = len(g) + 1
+        H.reshape(-1)[start * n1:stop * n1:n1] += obj.H  # the diagonal of H[at, at], as a view
+    else:
+        H[obj.at, obj.at] += obj.H
+    g[obj.at] += obj.c
+
+
+def add_residuals(H: np.ndarray, g: np.ndarray, group: Sequence[Residual]) -> None:
+    """Σ Jᵢᵀ Wᵢ Jᵢ and −Σ Jᵢᵀ Wᵢ rᵢ of residuals on one block, in one product of the stacked
+    rows J = [J₁; J₂; …] (in place)."""
+    at = group[0].at
+    if len(group) == 1:
+        J, r, w = group[0][:3]
+    else:
+        J = np.concatenate([res.J for res in group])
+        r = np.concatenate([res.r for res in group])
+        w = np.concatenate([res.w for res in group])
+    WJ = J * w[:, None]
+    H[at, at] += J.T @ WJ
+    g[at] -= WJ.T @ r
+
+
+def _stack(n: int, pieces: Sequence[Equality] | Sequence[Inequality]) -> tuple[np.ndarray, ...]:
+    """Matrix rows written at each piece's column block, vectors concatenated."""
+    sizes = [len(p[1]) for p in pieces]
+    matrix = np.zeros((sum(sizes), n))
+    start = 0
+    for p, size in zip(pieces, sizes):
+        matrix[start:start + size, p.at] = p[0]
+        start += size
+    return (matrix, *[np.concatenate([p[i] for p in pieces]) for i in range(1, len(pieces[0]) - 1)])

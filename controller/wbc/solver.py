@@ -35,7 +35,10 @@ class QPFailed(RuntimeError):
 @dataclass(frozen=True)
 class SolverSettings:
     eps_abs: float = 1e-5
-    max_iter: int = 60  # cap: a tick must end on time
+    max_iter: int = 60  # cap on proxsuite's outer iterations: a tick must end on time
+    # cap on the inner iterations of each outer one. Normal solves use a few (results identical
+    # to proxsuite's default of 1500); it bounds a failing solve to ~5 ms instead of ~0.2 s.
+    max_iter_in: int = 20
     max_primal_residual: float = 1e-3  # accept an iteration-capped result below this
 
 
@@ -48,7 +51,12 @@ class QPSolution:
 
 
 class WarmStartedQP:
-    """Fixed-size dense QP: init on the first problem, update + warm start afterwards."""
+    """Fixed-size dense QP: init on the first problem, update + warm start afterwards.
+
+    A cold solve (the first one, and the retry after a failed warm solve) starts from the
+    equality-constrained initial guess: starting from x = 0 instead makes proxsuite report
+    "primal infeasible" on about 2 % of this controller's problems that it otherwise solves.
+    """
 
     def __init__(self, n: int, n_eq: int, n_in: int, settings: SolverSettings = SolverSettings()):
         self.settings = settings
@@ -61,35 +69,35 @@ class WarmStartedQP:
         qp.settings.eps_abs = self.settings.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.settings.max_iter
+        qp.settings.max_iter_in = self.settings.max_iter_in
         qp.settings.verbose = False
-        qp.settings.initial_guess = _Guess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.settings.initial_guess = _Guess.EQUALITY_CONSTRAINED_INITIAL_GUESS
         return qp
 
     def solve(self, problem: QPProblem) -> QPSolution:
         start = time.perf_counter()
-        warm = self.initialised
-        if warm:
-            self.qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
-        else:
-            self._init(problem)
-        self.qp.solve()
         status = QPStatus.SOLVED
-        if not self._usable():
-            self.qp = self._new_qp()
-            self._init(problem)
-            self.qp.settings.initial_guess = _Guess.NO_INITIAL_GUESS
+        if self.initialised:
+            self.qp.update(*problem[:7])
             self.qp.solve()
-            self.qp.settings.initial_guess = _Guess.WARM_START_WITH_PREVIOUS_RESULT
-            status = QPStatus.SOLVED_COLD if warm else QPStatus.SOLVED
             if not self._usable():
-                self.initialised = False
-                raise QPFailed(f"proxsuite: {self.qp.results.info.status.name}, "
-                               f"primal residual {self.qp.results.info.pri_res:.2e}")
+                status = QPStatus.SOLVED_COLD
+                self._solve_cold(problem)
+        else:
+            self._solve_cold(problem)
         elapsed_ms = (time.perf_counter() - start) * 1e3
         return QPSolution(self.qp.results.x.copy(), status, int(self.qp.results.info.iter), elapsed_ms)
 
-    def _init(self, p: QPProblem) -> None:
-        self.qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
+    def _solve_cold(self, p: QPProblem) -> None:
+        """A fresh QP from the equality-constrained guess; raises QPFailed if that fails too."""
+        self.qp = self._new_qp()
+        self.qp.init(*p[:7])
+        self.qp.solve()
+        if not self._usable():
+            self.initialised = False
+            raise QPFailed(f"proxsuite: {self.qp.results.info.status.name}, "
+                           f"primal residual {self.qp.results.info.pri_res:.2e}")
+        self.qp.settings.initial_guess = _Guess.WARM_START_WITH_PREVIOUS_RESULT
         self.initialised = True
 
     def _usable(self) -> bool:

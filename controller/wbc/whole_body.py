@@ -15,7 +15,7 @@ from controller.wbc import constraints as K
 from controller.wbc import tasks as T
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.layout import Layout
-from controller.wbc.qp_types import Objective, QPProblem, assemble
+from controller.wbc.qp_types import Objective, QPProblem, Residual, assemble
 from controller.wbc.references import FrameReference, WbcReferences
 from controller.wbc.solver import QPSolution, SolverSettings, WarmStartedQP
 from quickster_hil.model import RobotModel
@@ -87,9 +87,15 @@ class WholeBodyController:
         self.tau_max = robot.torque_limits()
         self.damping = np.array(robot.model.damping[6:])
         self.friction = K.friction_pyramid(self.layout, config.friction_mu)
+        self.joints = slice(6, robot.nv)
+        w = config.weights
         arms = [n for s in robot.files.config.arms for n in robot.files.config.arms[s].joints]
-        self.arm_v = np.array([robot.joint_v_index(n) for n in arms], dtype=int)
-        self.joint_v = np.arange(6, robot.nv)
+        self.posture_weights = np.full(robot.num_joints, w.posture)
+        self.posture_weights[[robot.joint_v_index(n) - 6 for n in arms]] = w.arm_posture
+        self.swing_weights = np.repeat([w.swing_foot_linear, w.swing_foot_angular], 3)
+        self.com_weights = np.array(w.com, dtype=float)
+        self.orientation_weights = (np.full(3, w.pelvis_orientation), np.full(3, w.chest_orientation))
+        self.momentum_weights = np.full(3, w.angular_momentum)
         self.f_previous = np.zeros(3 * self.layout.num_corners)
         self.legs = LegGeometry(robot)
         self.q_min = robot.model.lowerPositionLimit[7:] + config.joint_limit_margin
@@ -102,25 +108,28 @@ class WholeBodyController:
 
     def corner_jacobians(self, terms: RigidBodyTerms) -> tuple[np.ndarray, np.ndarray]:
         """(positions (k, 3), stacked point Jacobians Jc (3k x nv)) in Layout corner order."""
-        points = [terms.point(fid) for s in SIDES for fid in self.robot.corner_frames[s]]
-        return np.array([p[0] for p in points]), np.vstack([p[2] for p in points])
+        return terms.memo("wbc.corner_jacobians", lambda: self._stack_corners(terms))
+
+    @staticmethod
+    def _stack_corners(terms: RigidBodyTerms) -> tuple[np.ndarray, np.ndarray]:
+        feet = [terms.corners(s) for s in SIDES]
+        return np.concatenate([f.p_in_world for f in feet]), np.concatenate([f.J for f in feet])
 
     def build(self, terms: RigidBodyTerms, refs: WbcReferences) -> QPProblem:
         p_corners, Jc = self.corner_jacobians(terms)
         self._Jc = Jc
-        objectives = self.objectives(terms, refs, p_corners)
-        equalities = [K.dynamics(self.layout, terms.M, terms.h, Jc)]
-        fz_max = np.repeat([refs.load_fraction[s] * self.config.fz_max_per_corner for s in SIDES],
-                           self.layout.corners_per_foot)
+        c, L = self.config, self.layout
+        fz_max = np.array([refs.load_fraction[s] * c.fz_max_per_corner for s in SIDES]).repeat(L.corners_per_foot)
         inequalities = [self.stance_rows(terms, refs, s) for s in SIDES]
-        c = self.config
-        inequalities += [K.normal_force_bounds(self.layout, fz_max), self.friction,
-                         K.torque_limits(self.layout, terms.M, terms.h, Jc, self.tau_max),
-                         K.joint_limits(self.layout, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
+        inequalities += [K.normal_force_bounds(L, fz_max), self.friction,
+                         K.torque_limits(L, terms.M, terms.h, Jc, self.tau_max),
+                         K.joint_limits(L, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
                                         c.joint_limit_horizon, c.joint_limit_qdd_max)]
-        return assemble(objectives, equalities, inequalities)
+        return assemble(L.n, self.objectives(terms, refs, p_corners),
+                        [K.dynamics(L, terms.M, terms.h, Jc)], inequalities)
 
     def stance_rows(self, terms: RigidBodyTerms, refs: WbcReferences, side: str):
+        """a_des = −K_d twist + K_p [p_hold − p; log(R_hold Rᵀ)]: the drift feedback of a stance foot."""
         foot = terms.frame(self.robot.sole_frame[side])
         g = self.config.gains
         a_des = -g.stance_kd * foot.twist_in_world
@@ -130,10 +139,11 @@ class WholeBodyController:
             a_des[3:] += g.stance_kp * T.orientation_error(hold.R, foot.R_world_frame)
         return K.stance_foot(self.layout, foot.J, foot.Jdot_v, a_des, refs.load_fraction[side] > 0)
 
-    def objectives(self, terms: RigidBodyTerms, refs: WbcReferences, p_corners) -> list[Objective]:
+    def objectives(self, terms: RigidBodyTerms, refs: WbcReferences,
+                   p_corners: np.ndarray) -> list[Objective | Residual]:
         w, L = self.config.weights, self.layout
-        objs = [T.regularization(L, w.qdd_regularization, w.force_regularization,
-                                 self.f_previous, w.force_rate)]
+        objs: list[Objective | Residual] = [
+            T.regularization(L, w.qdd_regularization, w.force_regularization, self.f_previous, w.force_rate)]
         objs += self.orientation_objectives(terms, refs)
         objs += [self.swing_objective(terms, ref, s) for s, ref in refs.swing.items() if ref is not None]
         objs += self.balance_objectives(terms, refs)
@@ -141,46 +151,52 @@ class WholeBodyController:
         k = L.corners_per_foot
         for sides, r_cop in refs.cop.items():
             if r_cop is not None and any(refs.load_fraction[s] > 0 for s in sides):
-                corners = np.vstack([p_corners[SIDES.index(s) * k:(SIDES.index(s) + 1) * k] for s in sides])
+                corners = np.concatenate([p_corners[SIDES.index(s) * k:(SIDES.index(s) + 1) * k] for s in sides])
                 objs.append(T.cop_task(L, sides, corners, r_cop, w.cop))
         return objs
 
-    def orientation_objectives(self, terms, refs) -> list[Objective]:
-        g, w = self.config.gains, self.config.weights
+    def orientation_objectives(self, terms, refs) -> list[Residual]:
+        """Pelvis and chest: α_des = K_p log(R_des Rᵀ) + K_d (ω_des − ω) + α_ff [rad/s²]
+        (the chest has ω_des = α_ff = 0)."""
+        g = self.config.gains
         out = []
-        for fid, ref, weight in ((self.robot.base_frame, refs.pelvis, w.pelvis_orientation),
-                                 (self.robot.chest_frame, FrameReference(np.zeros(3), refs.chest_R),
-                                  w.chest_orientation)):
+        w_pelvis, w_chest = self.orientation_weights
+        for fid, R_des, omega_des, alpha_ff, weight in (
+                (self.robot.base_frame, refs.pelvis.R, refs.pelvis.omega, refs.pelvis.alpha, w_pelvis),
+                (self.robot.chest_frame, refs.chest_R, 0.0, 0.0, w_chest)):
             f = terms.frame(fid)
-            alpha = T.frame_orientation_acceleration(ref.R, f.R_world_frame, f.twist_in_world[3:],
-                                                     ref.omega, g.orientation_kp, g.orientation_kd)
-            out.append(T.motion_task(self.layout, f.J[3:], f.Jdot_v[3:], alpha + ref.alpha, weight))
+            alpha = T.frame_orientation_acceleration(R_des, f.R_world_frame, f.twist_in_world[3:],
+                                                     omega_des, g.orientation_kp, g.orientation_kd)
+            out.append(T.motion_task(self.layout, f.J[3:], f.Jdot_v[3:], alpha + alpha_ff, weight))
         return out
 
-    def swing_objective(self, terms, ref: FrameReference, side: str) -> Objective:
-        g, w = self.config.gains, self.config.weights
+    def swing_objective(self, terms, ref: FrameReference, side: str) -> Residual:
+        """Swing sole, 6D: a_des = a_ff + K_p e + K_d ė for [position; orientation] in world axes."""
+        g = self.config.gains
         f = terms.frame(self.robot.sole_frame[side])
-        a_lin = T.pd_acceleration(ref.p - f.p_in_world, ref.v - f.twist_in_world[:3], ref.a,
+        a = np.empty(6)
+        a[:3] = T.pd_acceleration(ref.p - f.p_in_world, ref.v - f.twist_in_world[:3], ref.a,
                                   g.swing_kp, g.swing_kd)
-        a_ang = ref.alpha + T.frame_orientation_acceleration(
+        a[3:] = ref.alpha + T.frame_orientation_acceleration(
             ref.R, f.R_world_frame, f.twist_in_world[3:], ref.omega, g.swing_kp, g.swing_kd)
-        weights = np.r_[np.full(3, w.swing_foot_linear), np.full(3, w.swing_foot_angular)]
-        return T.motion_task(self.layout, f.J, f.Jdot_v, np.r_[a_lin, a_ang], weights)
+        return T.motion_task(self.layout, f.J, f.Jdot_v, a, self.swing_weights)
 
-    def balance_objectives(self, terms, refs) -> list[Objective]:
+    def balance_objectives(self, terms, refs) -> list[Residual]:
+        """CoM PD (c̈_des), pelvis height PD (z̈_des), centroidal angular momentum damping
+        k̇_des = −K k, and each stance leg's length acceleration l̈_des."""
         g, w, L = self.config.gains, self.config.weights, self.layout
         out = []
         if refs.com is not None:
             a = T.pd_acceleration(refs.com.p - terms.com, refs.com.v - terms.v_com, refs.com.a,
                                   g.com_kp, g.com_kd)
-            out.append(T.motion_task(L, terms.Jcom, terms.com_drift, a, np.array(w.com)))
+            out.append(T.motion_task(L, terms.Jcom, terms.com_drift, a, self.com_weights))
         if refs.pelvis_height is not None:
             f = terms.frame(self.robot.base_frame)
-            a = T.pd_acceleration(np.array([refs.pelvis_height - f.p_in_world[2]]),
-                                  np.array([-f.twist_in_world[2]]), np.zeros(1), g.height_kp, g.height_kd)
+            a = T.pd_acceleration(refs.pelvis_height - f.p_in_world[2:3], -f.twist_in_world[2:3], 0.0,
+                                  g.height_kp, g.height_kd)
             out.append(T.motion_task(L, f.J[2:3], f.Jdot_v[2:3], a, w.pelvis_height))
         k_des = -g.angular_momentum_kd * terms.hg[3:]
-        out.append(T.motion_task(L, terms.Ag[3:], terms.dAg_v[3:], k_des, w.angular_momentum))
+        out.append(T.motion_task(L, terms.Ag[3:], terms.dAg_v[3:], k_des, self.momentum_weights))
         for side, l_ddot in refs.leg_length_accel.items():
             if l_ddot is not None:
                 J_l, Jdot_v_l = self.leg_length_row(terms, side)
@@ -188,18 +204,17 @@ class WholeBodyController:
         return out
 
     def leg_length_row(self, terms, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """(J_l (1 x nv), J̇_l v (1,)) of the hip-pitch to ankle-pitch distance."""
         lk = self.legs.kinematics(terms, side)
         return lk.J[None, :], np.array([lk.Jdot_v])
 
     def posture_objectives(self, terms, refs) -> list[Objective]:
+        """Joint posture: q̈_des = K_p (q_des − q) − K_d q̇, arms weighted above legs and spine."""
         if refs.q_posture is None:
             return []
-        g, w = self.config.gains, self.config.weights
-        q, qd = terms.q[7:], terms.v[6:]
-        qdd = T.pd_acceleration(refs.q_posture - q, -qd, np.zeros_like(q), g.posture_kp, g.posture_kd)
-        weights = np.full(len(q), w.posture)
-        weights[self.arm_v - 6] = w.arm_posture
-        return [T.joint_acceleration_task(self.layout, self.joint_v, qdd, weights)]
+        g = self.config.gains
+        qdd = T.pd_acceleration(refs.q_posture - terms.q[7:], -terms.v[6:], 0.0, g.posture_kp, g.posture_kd)
+        return [T.joint_acceleration_task(self.joints, qdd, self.posture_weights)]
 
     def solve(self, terms: RigidBodyTerms, problem: QPProblem) -> WbcOutput:
         """Solve (raises QPFailed) and recover the joint torques from the actuated rows."""
