@@ -114,7 +114,7 @@ class Quickster:
         self.v_command = self.limiter.update(request.v if (walking and request.walk) else np.zeros(3), dt)
         speed_is_zero = bool(np.all(np.abs(self.v_command) < 0.05))
         phase = self.gait.update(state.t, request.walk, speed_is_zero, _first_stance(request.v),
-                                 state.foot_contact)
+                                 state.foot_contact, float(self.v_command[0]))
         if phase.mode is Mode.START and mode_before is Mode.STAND:
             feet = self.walker.latch_feet(self.terms)
             self.walker.correction.reset()

@@ -27,7 +27,12 @@ class Mode(str, Enum):
 
 @dataclass(frozen=True)
 class GaitConfig:
-    swing_duration: float = 0.55  # T_ss, s (IHMC default)
+    swing_duration: float = 0.55  # T_ss, s at or below `slow_speed` (IHMC default)
+    # Faster walking takes quicker steps: T_ss falls linearly from swing_duration at slow_speed
+    # to fast_swing_duration at fast_speed (|vx| commanded), fixed per step at lift-off.
+    fast_swing_duration: float = 0.40  # s
+    slow_speed: float = 0.5  # m/s
+    fast_speed: float = 1.5  # m/s
     double_support_fraction: float = 0.05  # T_ds / T_ss (IHMC default)
     start_duration: float = 0.6  # s, weight shift before the first lift-off
     stop_duration: float = 0.8  # s, settle in double support after the last step
@@ -41,6 +46,9 @@ class GaitConfig:
 
     def __post_init__(self) -> None:
         check(self.swing_duration > 0.1, "gait.swing_duration", "must be > 0.1 s")
+        check(0.1 < self.fast_swing_duration <= self.swing_duration, "gait.fast_swing_duration",
+              "must be in (0.1 s, swing_duration]")
+        check(self.fast_speed > self.slow_speed >= 0.0, "gait.fast_speed", "must exceed slow_speed >= 0")
         check(0.0 <= self.double_support_fraction < 1.0, "gait.double_support_fraction", "must be in [0, 1)")
         check(0.05 < self.stance_width < 0.6, "gait.stance_width", "must be in (0.05, 0.6) m")
         check(all(a > 0 for a in self.max_accel), "gait.max_accel", "must be positive")
@@ -51,8 +59,13 @@ class GaitConfig:
 
     @property
     def T(self) -> float:
-        """Step time T = T_ds + T_ss [s]."""
+        """Nominal step time T = T_ds + T_ss [s]."""
         return self.T_ds + self.swing_duration
+
+    def swing_duration_for(self, vx: float) -> float:
+        """T_ss for a commanded forward speed |vx| [s]."""
+        s = np.clip((abs(vx) - self.slow_speed) / max(self.fast_speed - self.slow_speed, 1e-9), 0.0, 1.0)
+        return float(self.swing_duration + s * (self.fast_swing_duration - self.swing_duration))
 
 
 @dataclass
@@ -63,8 +76,15 @@ class GaitPhase:
     t_in_step: float  # s since the last touchdown (or since the weight shift began)
     t_swing: float  # s since lift-off (single support only)
     step_count: int
+    swing_duration: float  # T_ss of this step [s]
+    T_ds: float  # s
     touchdown: bool = False  # a touchdown happened this tick
     lift_off: bool = False  # the swing foot lifted this tick
+
+    @property
+    def T(self) -> float:
+        """This step's time T = T_ds + T_ss [s]."""
+        return self.T_ds + self.swing_duration
 
     @property
     def swing(self) -> str | None:
@@ -96,9 +116,12 @@ class GaitStateMachine:
         self.step_count = 0
         self.stop_requested = False
         self.in_swing = False
+        self.swing_duration = config.swing_duration
 
     def update(self, t: float, walk: bool, speed_is_zero: bool, first_stance: str,
-               contact: dict[str, bool]) -> GaitPhase:
+               contact: dict[str, bool], vx: float = 0.0) -> GaitPhase:
+        """vx: the (rate-limited) forward speed command, which sets T_ss at each lift-off."""
+        self.vx = vx
         if self.mode is Mode.STAND and walk:
             self._enter(Mode.START, t)
             self.stance = first_stance
@@ -118,10 +141,13 @@ class GaitStateMachine:
         if t_swing < 0:
             return self._phase(t)
         lift_off = not self.in_swing
+        if lift_off:
+            self.swing_duration = c.swing_duration_for(self.vx)
         self.in_swing = True
         swing = OTHER[self.stance]
-        landed = contact[swing] and t_swing >= self.swing_config.early_contact_fraction * c.swing_duration
-        if landed or t_swing >= c.swing_duration + self.swing_config.max_extension:
+        T_ss = self.swing_duration
+        landed = contact[swing] and t_swing >= self.swing_config.early_contact_fraction * T_ss
+        if landed or t_swing >= T_ss + self.swing_config.max_extension:
             self.stance, self.t_step_start, self.in_swing = swing, t, False
             self.step_count += 1
             if self.stop_requested and speed_is_zero:
@@ -136,8 +162,8 @@ class GaitStateMachine:
         c = self.config
         if self.mode is not Mode.WALK:
             return GaitPhase(self.mode, self.stance, True, t - self.t_mode_start, 0.0, self.step_count,
-                             touchdown, lift_off)
+                             self.swing_duration, c.T_ds, touchdown, lift_off)
         t_step = t - self.t_step_start
         ds = t_step < c.T_ds
         return GaitPhase(Mode.WALK, self.stance, ds, t_step, max(0.0, t_step - c.T_ds),
-                         self.step_count, touchdown, lift_off)
+                         self.step_count, self.swing_duration, c.T_ds, touchdown, lift_off)

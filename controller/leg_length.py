@@ -31,7 +31,13 @@ class Phase(str, Enum):
 @dataclass(frozen=True)
 class LegLengthConfig:
     l_max_fraction: float = 0.985  # l_max / fully straight length (keeps the knee off singularity)
-    straighten_accel: float = 1.0  # l̈_str, m/s² (constant, as in the paper)
+    # l̈_str, m/s²: constant within a stance, as in the paper. With reach_l_max it is chosen when
+    # STRAIGHTEN starts as max(straighten_accel, 2 (l_max − l)/τ²), τ the time left before
+    # COLLAPSE, capped at max_straighten_accel: the leg then reaches l_max every step, so a
+    # low touchdown cannot ratchet the walking height down step after step.
+    straighten_accel: float = 1.0
+    reach_l_max: bool = True
+    max_straighten_accel: float = 1.5
     # l̈_cl, m/s² (applied as −l̈_cl). The paper's collapse offsets the rise of toe-off; with flat
     # stance feet it only adds CoM fall speed at touchdown (a collision loss), so it is small here.
     collapse_accel: float = 0.3
@@ -95,6 +101,7 @@ class LegLengthController:
         self.l_max = config.l_max_fraction * full_length
         self.phase = Phase.HOLD
         self.l0 = self.l_max
+        self.l_ddot_str = config.straighten_accel
 
     def touchdown(self, l_at_touchdown: float) -> None:
         """Start a stance phase: HOLD at the touchdown length l₀."""
@@ -113,11 +120,19 @@ class LegLengthController:
             self.phase = Phase.COLLAPSE
         elif self.phase is Phase.HOLD and x_com_to_foot >= -c.straighten_distance:
             self.phase = Phase.STRAIGHTEN
+            self.l_ddot_str = self.straighten_accel_for(l, max(c.beta * T_stance - t_stance, 0.05))
         if self.phase is Phase.HOLD:
             return c.kp * (self.l0 - l) - c.kd * l_dot
         if self.phase is Phase.STRAIGHTEN:
             return self.straighten_accel(l, l_dot)
         return -c.collapse_accel if l_dot > -c.max_speed else -c.kd * (l_dot + c.max_speed)
+
+    def straighten_accel_for(self, l: float, tau: float) -> float:
+        """The constant l̈_str of this stance [m/s²] (see LegLengthConfig)."""
+        c = self.config
+        if not c.reach_l_max:
+            return c.straighten_accel
+        return float(np.clip(2.0 * (self.l_max - l) / (tau * tau), c.straighten_accel, c.max_straighten_accel))
 
     def straighten_accel(self, l: float, l_dot: float) -> float:
         """+l̈_str toward l_max, braking so the leg arrives at l_max at rest, then hold l_max."""
@@ -126,6 +141,6 @@ class LegLengthController:
         if gap <= 1e-3:
             return c.kp * gap - c.kd * l_dot
         braking = l_dot * l_dot / (2.0 * gap)
-        if l_dot > 0 and braking >= c.straighten_accel:
+        if l_dot > 0 and braking >= self.l_ddot_str:
             return -braking
-        return c.straighten_accel if l_dot < c.max_speed else -c.kd * (l_dot - c.max_speed)
+        return self.l_ddot_str if l_dot < c.max_speed else -c.kd * (l_dot - c.max_speed)

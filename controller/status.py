@@ -65,7 +65,7 @@ def fill_status(status: ControllerStatus, core, phase: GaitPhase, out) -> None:
     status.support_side = support_code(phase)
     status.step_count = phase.step_count
     status.time_in_state = phase.t_in_step
-    status.step_duration = core.config.walking.gait.T
+    status.step_duration = phase.T
     if walk.plan is not None and phase.mode is Mode.WALK:
         status.alip, status.alip_predicted = walk.plan.alip_now, walk.plan.alip_predicted
         status.touchdown_desired = walk.plan.touchdown_in_world

@@ -58,11 +58,20 @@ class StepPlanner:
         self.config, self.gait, self.rolling, self.m = alip_config, gait, rolling, mass
         self.cop_limits = cop_limits  # m, rolling CoP range along the sole (heel, toe), sole frame
         self.piecewise = rolling.enabled and alip_config.rolling_prediction == "piecewise"
+        self.T = gait.T
         self.set_height(alip_config.dz)
+
+    def set_step_time(self, T: float) -> None:
+        """T of the step being planned: k_p and the offsets depend on it."""
+        if not T > 0.05:
+            raise ValueError(f"step time T = {T} s is not a step time")
+        if T != self.T:
+            self.T = T
+            self.set_height(self.dz)
 
     def set_height(self, dz: float) -> None:
         """Δz and everything that depends on it: ω (per direction) and k_p."""
-        alip_config, rolling, gait = self.config, self.rolling, self.gait
+        alip_config, rolling = self.config, self.rolling
         self.dz = dz
         omega = alip.omega_of(dz)
         # Rolling contact moves the CoP heel-to-toe only, so only the sagittal pendulum lengthens.
@@ -70,11 +79,11 @@ class StepPlanner:
         omega_x = effective_omega(omega, rolling) if effective else omega
         omega_y = effective_omega(omega, rolling) if effective and rolling.lateral else omega
         self.omega = np.array([omega_x, omega_y])  # [sagittal, lateral] ω, 1/s
-        self.k_p = np.array([alip.touchdown_gain(w, gait.T, alip_config.lam) for w in self.omega])
+        self.k_p = np.array([alip.touchdown_gain(w, self.T, alip_config.lam) for w in self.omega])
 
     def offsets(self, v_d: np.ndarray, step_width: float, swing_side: str) -> tuple[float, float, float]:
         """(Δξ_sp(ẋ_d), Δξ_sp(ẏ_d), ±Δξ_sw): the width offset's sign alternates with the side."""
-        (w_x, w_y), T, lam = self.omega, self.gait.T, self.config.lam
+        (w_x, w_y), T, lam = self.omega, self.T, self.config.lam
         if self.config.offsets == "paper":
             sp = [alip.speed_offset_paper(v, w, T) for v, w in zip(v_d[:2], (w_x, w_y))]
             sw = alip.step_width_offset_paper(step_width, w_y, T)
@@ -100,7 +109,7 @@ class StepPlanner:
         else:
             x_T, L_y_T = alip.predict(x, L_y, w_x, m, dz, dT)
         y_T, neg_L_x_T = alip.predict(y, -L_x, w_y, m, dz, dT)  # lateral: (y, −L_x) obeys the same map
-        turn = v_d[2] * self.gait.T
+        turn = v_d[2] * self.T
         R_turn = rotation_z(turn)[:2, :2]
         L_next = R_turn.T @ np.array([-neg_L_x_T, L_y_T])  # momentum in the next step frame
         sp_x, sp_y, sw = self.offsets(v_d, step_width, swing_side)

@@ -84,10 +84,10 @@ class Walker:
         self.leg_length.touchdown(self.legs.kinematics(terms, stance).l)
         self.swing = None
 
-    def on_lift_off(self, terms: RigidBodyTerms, swing: str) -> None:
+    def on_lift_off(self, terms: RigidBodyTerms, swing: str, swing_duration: float) -> None:
         f = terms.frame(self.robot.sole_frame[swing])
         self.swing = SwingTrajectory(self.config.swing, f.p_in_world, yaw_of(f.R_world_frame),
-                                     self.config.gait.swing_duration)
+                                     swing_duration)
         self.hold.pop(swing, None)
 
     def references(self, terms: RigidBodyTerms, phase: GaitPhase, v_d: np.ndarray,
@@ -99,7 +99,8 @@ class Walker:
     def _single_support(self, terms, phase: GaitPhase, v_d, step_width, q_posture) -> WbcReferences:
         stance, swing = phase.stance, phase.swing
         if self.swing is None:
-            self.on_lift_off(terms, swing)
+            self.on_lift_off(terms, swing, phase.swing_duration)
+        self.planner.set_step_time(phase.T)
         hold = self.hold[stance]
         k_com = terms.hg[3:]
         time_left = self.swing.duration - phase.t_swing
@@ -127,7 +128,7 @@ class Walker:
         push) widens the stance so the closing step (nominally μ − |v_y| T) stays clear of the
         no-crossing limit w_min, where the step law could not act."""
         g = self.config.gait
-        return max(step_width, g.min_step_width + g.closing_step_margin + abs(v_y) * g.T)
+        return max(step_width, g.min_step_width + g.closing_step_margin + abs(v_y) * self.planner.T)
 
     def _double_support(self, terms, phase: GaitPhase, q_posture) -> WbcReferences:
         lead, trail = phase.stance, OTHER[phase.stance]
@@ -153,7 +154,7 @@ class Walker:
 
     def _leg_length(self, terms, stance: str, phase: GaitPhase, x_com_to_foot: float) -> float:
         lk = self.legs.kinematics(terms, stance)
-        l_ddot = self.leg_length.update(phase.t_in_step, self.config.gait.T, x_com_to_foot, lk.l, lk.l_dot)
+        l_ddot = self.leg_length.update(phase.t_in_step, phase.T, x_com_to_foot, lk.l, lk.l_dot)
         self.status.leg_length, self.status.leg_length_accel = lk.l, l_ddot
         self.status.leg_length_phase = self.leg_length.phase.value
         return l_ddot

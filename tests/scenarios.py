@@ -118,7 +118,8 @@ def _double_support(robot: RobotModel, name: str, q: np.ndarray, v: np.ndarray) 
     config = WalkingConfig()
     walker = Walker(robot, config, LegGeometry(robot))
     walker.latch_feet(terms)
-    phase = GaitPhase(Mode.WALK, "left", True, 0.5 * config.gait.T_ds, 0.0, step_count=3)
+    phase = GaitPhase(Mode.WALK, "left", True, 0.5 * config.gait.T_ds, 0.0, step_count=3,
+                      swing_duration=config.gait.swing_duration, T_ds=config.gait.T_ds)
     refs = walker.references(terms, phase, np.array([0.5, 0.0, 0.0]), config.gait.stance_width,
                              robot.nominal_joint_positions())
     return Scenario(name, q, v, {s: True for s in SIDES}, refs)
@@ -137,7 +138,8 @@ def _single_support(robot: RobotModel, name: str, stance: str, v_forward: float,
     walker = Walker(robot, config, LegGeometry(robot))
     walker.latch_feet(terms)
     t_swing = swing_fraction * config.gait.swing_duration
-    phase = GaitPhase(Mode.WALK, stance, False, config.gait.T_ds + t_swing, t_swing, step_count=3)
+    phase = GaitPhase(Mode.WALK, stance, False, config.gait.T_ds + t_swing, t_swing, step_count=3,
+                      swing_duration=config.gait.swing_duration_for(v_forward), T_ds=config.gait.T_ds)
     refs = walker.references(terms, phase, np.array([v_forward, 0.0, 0.0]), config.gait.stance_width,
                              robot.nominal_joint_positions())
     return Scenario(name, q, v, {stance: True, swing: False}, refs)

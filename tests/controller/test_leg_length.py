@@ -44,12 +44,17 @@ def test_hold_then_straighten_then_collapse(robot):
     assert max(abs(r[3] - 0.78) for r in hold) < 1e-9  # HOLD keeps l₀
 
 
-def test_constant_accelerations(robot):
+@pytest.mark.parametrize("l0", [0.70, 0.80])
+def test_constant_accelerations(robot, l0):
+    """l̈_str is constant within the stance; with reach_l_max it is chosen at STRAIGHTEN entry
+    as max(l̈_min, 2 (l_max − l)/τ²) (capped), τ the time left before COLLAPSE."""
     cfg = LegLengthConfig()
     ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
-    rows = simulate(ctl, lambda t: 0.0, l0=0.70)  # straighten from the start, far from l_max
+    rows = simulate(ctl, lambda t: 0.0, l0=l0)  # straighten from the start
+    tau = cfg.beta * T_STANCE
+    expected = np.clip(2 * (ctl.l_max - l0) / tau ** 2, cfg.straighten_accel, cfg.max_straighten_accel)
     straight = [r[2] for r in rows if r[1] is Phase.STRAIGHTEN][:100]
-    np.testing.assert_allclose(straight, cfg.straighten_accel)
+    np.testing.assert_allclose(straight, expected)
     collapse = [r[2] for r in rows if r[1] is Phase.COLLAPSE][:30]
     np.testing.assert_allclose(collapse, -cfg.collapse_accel)
 
