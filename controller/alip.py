@@ -118,4 +118,6 @@ def alip_state(p_com: np.ndarray, v_com: np.ndarray, k_com: np.ndarray, p_base: 
     L = (c − p) × m v_c + k_c, k_c the centroidal angular momentum (Pinocchio's h_g angular).
     """
     r = p_com - p_base
-    return r, np.cross(r, m * v_com) + k_com
+    v = m * v_com
+    L = np.array([r[1] * v[2] - r[2] * v[1], r[2] * v[0] - r[0] * v[2], r[0] * v[1] - r[1] * v[0]])
+    return r, L + k_com

@@ -130,8 +130,9 @@ class Quickster:
         if phase.mode is Mode.WALK:
             return self.walker.references(self.terms, phase, self.v_command, self._width(request), self.q_posture)
         sc = self.config.standing
-        target = np.r_[np.clip(request.com_offset, -sc.max_com_offset, sc.max_com_offset),
-                       np.clip(request.pelvis_height_offset, -sc.max_height_offset, sc.max_height_offset)]
+        target = np.array([_clamp(request.com_offset[0], sc.max_com_offset),
+                           _clamp(request.com_offset[1], sc.max_com_offset),
+                           _clamp(request.pelvis_height_offset, sc.max_height_offset)])
         offsets = self.standing_offsets.update(target, dt)
         height = (sc.pelvis_height or self.robot.files.config.standing_base_height) + offsets[2]
         com_offset = np.array([sc.com_offset_x + offsets[0], offsets[1]])
@@ -157,6 +158,10 @@ class Quickster:
         status.message = reason
         n = self.robot.num_joints
         return ControllerOutput(True, np.zeros(n), np.full(n, self.config.fallback.damping_kd), status)
+
+
+def _clamp(value: float, limit: float) -> float:
+    return min(max(float(value), -limit), limit)
 
 
 def _first_stance(v: np.ndarray) -> str:

@@ -97,12 +97,13 @@ class CommandLimiter:
     def __init__(self, config: GaitConfig):
         self.config = config
         self.value = np.zeros(3)
+        self.limit = np.asarray(config.max_command, dtype=float)
+        self.accel = np.asarray(config.max_accel, dtype=float)
 
     def update(self, target: np.ndarray, dt: float) -> np.ndarray:
-        limit = np.asarray(self.config.max_command)
-        target = np.clip(target, -limit, limit)
-        step = np.asarray(self.config.max_accel) * dt
-        self.value = self.value + np.clip(target - self.value, -step, step)
+        target = np.minimum(np.maximum(target, -self.limit), self.limit)
+        step = self.accel * dt
+        self.value = self.value + np.minimum(np.maximum(target - self.value, -step), step)
         return self.value.copy()
 
 

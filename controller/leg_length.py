@@ -81,6 +81,9 @@ class LegGeometry:
     def kinematics(self, terms, side: str) -> LegLengthKinematics:
         """l = ‖p_h − p_a‖, l̇ = uᵀ v_rel, J_l = uᵀ (J_h − J_a),
         J̇_l v = uᵀ (a_h − a_a)|_{q̈=0} + (‖v_rel‖² − (uᵀ v_rel)²) / l."""
+        return terms.memo(("leg_length", side), lambda: self._kinematics(terms, side))
+
+    def _kinematics(self, terms, side: str) -> LegLengthKinematics:
         hip, ankle = self.frames[side]
         p_h, v_h, J_h, a_h = terms.point(hip)
         p_a, v_a, J_a, a_a = terms.point(ankle)

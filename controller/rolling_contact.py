@@ -31,13 +31,10 @@ class RollingContactConfig:
 def nominal_cop_in_sole(x_in_sole: np.ndarray, config: RollingContactConfig, sole_length: float,
                         sole_width: float) -> np.ndarray:
     """r_cop = α x (Eq. rolling_contact) in the sole frame (x forward, y left), clamped [m]."""
-    r = np.zeros(2)
-    if config.enabled:
-        r[0] = config.alpha * x_in_sole[0]
-        if config.lateral:
-            r[1] = config.alpha * x_in_sole[1]
-    half = np.array([sole_length / 2 - config.margin, sole_width / 2 - config.margin])
-    return np.clip(r, -half, half)
+    r_x = config.alpha * x_in_sole[0] if config.enabled else 0.0
+    r_y = config.alpha * x_in_sole[1] if config.enabled and config.lateral else 0.0
+    half_x, half_y = sole_length / 2 - config.margin, sole_width / 2 - config.margin
+    return np.array([min(max(r_x, -half_x), half_x), min(max(r_y, -half_y), half_y)])
 
 
 def cop_in_world(p_sole_in_world: np.ndarray, R_world_sole: np.ndarray, r_in_sole: np.ndarray) -> np.ndarray:

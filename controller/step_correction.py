@@ -72,7 +72,7 @@ class StepCorrection:
 
     def effective(self, v_cmd: np.ndarray, mu: float) -> tuple[np.ndarray, float]:
         """(v_eff [vx, vy, yaw_rate], μ_eff) to feed the step planner."""
-        return np.r_[v_cmd[:2] + self.I_v, v_cmd[2]], mu + self.I_mu
+        return np.array([v_cmd[0] + self.I_v[0], v_cmd[1] + self.I_v[1], v_cmd[2]]), mu + self.I_mu
 
     def on_touchdown(self, t: float, p_com: np.ndarray, p_new_foot: np.ndarray, yaw_old_stance: float,
                      v_cmd: np.ndarray, mu: float) -> None:

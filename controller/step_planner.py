@@ -8,6 +8,7 @@ next step frame by yaw_rate·T (DESIGN §5); backward and side walking are the s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,6 @@ from controller import alip
 from controller.gait import GaitConfig
 from controller.rolling_contact import RollingContactConfig, effective_omega, predict_rolling
 from quickster_hil.config import check
-from quickster_hil.rotations import rotation_z
 
 
 @dataclass(frozen=True)
@@ -96,34 +96,49 @@ class StepPlanner:
              v_d: np.ndarray, step_width: float, swing_side: str) -> StepPlan:
         """Touchdown target for the swing foot; v_d = [vx, vy, yaw_rate] in the heading frame."""
         if self.config.measured_height:
-            self.set_height(float(np.clip(p_com[2] - p_stance[2], 0.5, 1.5)))
+            self.set_height(min(max(float(p_com[2] - p_stance[2]), 0.5), 1.5))
+        c, s = math.cos(yaw_stance), math.sin(yaw_stance)
+        now = self.alip_in_heading(p_com, v_com, k_com, p_stance, c, s)
+        predicted = self.predict_touchdown(*now, max(0.0, time_to_touchdown))
+        turn = v_d[2] * self.T
+        desired = self.step_in_heading(predicted, turn, v_d, step_width, swing_side)
+        step_x, step_y = self.clamp(desired, swing_side)
+        touchdown = np.array([p_stance[0] + c * step_x - s * step_y, p_stance[1] + s * step_x + c * step_y,
+                              p_stance[2]])
+        clamp_error = math.hypot(desired[0] - step_x, desired[1] - step_y)
+        return StepPlan(np.array(now), np.array(predicted), touchdown, yaw_stance + turn, clamp_error)
+
+    def alip_in_heading(self, p_com, v_com, k_com, p_stance, c: float, s: float):
+        """(x, y, L_x, L_y) about the stance sole in its heading frame (yaw cos c, sin s)."""
+        r, L = alip.alip_state(p_com, v_com, k_com, p_stance, self.m)
+        return (c * r[0] + s * r[1], -s * r[0] + c * r[1], c * L[0] + s * L[1], -s * L[0] + c * L[1])
+
+    def predict_touchdown(self, x, y, L_x, L_y, dT: float):
+        """Eq. (alip_step_to_step) to touchdown (sagittal with the rolling CoP if configured)."""
         m, dz, (w_x, w_y) = self.m, self.dz, self.omega
-        R_h = rotation_z(yaw_stance)
-        r, L = alip.alip_state(p_com, v_com, k_com, p_stance, m)
-        r_h, L_h = R_h.T @ r, R_h.T @ L
-        x, y, L_x, L_y = r_h[0], r_h[1], L_h[0], L_h[1]
-        dT = max(0.0, time_to_touchdown)
         if self.piecewise:
             x_T, xdot_T = predict_rolling(x, L_y / (m * dz), w_x, dT, self.rolling.alpha, *self.cop_limits)
             L_y_T = m * dz * xdot_T
         else:
             x_T, L_y_T = alip.predict(x, L_y, w_x, m, dz, dT)
         y_T, neg_L_x_T = alip.predict(y, -L_x, w_y, m, dz, dT)  # lateral: (y, −L_x) obeys the same map
-        turn = v_d[2] * self.T
-        R_turn = rotation_z(turn)[:2, :2]
-        L_next = R_turn.T @ np.array([-neg_L_x_T, L_y_T])  # momentum in the next step frame
-        sp_x, sp_y, sw = self.offsets(v_d, step_width, swing_side)
-        x_next, _ = alip.next_state_from_prediction(L_next[0], L_next[1], m, dz, self.k_p[0], sp_x, sp_y, sw)
-        _, y_next = alip.next_state_from_prediction(L_next[0], L_next[1], m, dz, self.k_p[1], sp_x, sp_y, sw)
-        desired = np.array([x_T, y_T]) - R_turn @ np.array([x_next, y_next])
-        step_in_heading = self.clamp(desired, swing_side)
-        touchdown = p_stance + R_h @ np.array([step_in_heading[0], step_in_heading[1], 0.0])
-        return StepPlan(np.array([x, y, L_x, L_y]), np.array([x_T, y_T, -neg_L_x_T, L_y_T]),
-                        touchdown, yaw_stance + turn, float(np.linalg.norm(desired - step_in_heading)))
+        return x_T, y_T, -neg_L_x_T, L_y_T
 
-    def clamp(self, step: np.ndarray, swing_side: str) -> np.ndarray:
-        """Kinematic limits in the stance heading frame: reach, and no leg crossing."""
+    def step_in_heading(self, predicted, turn: float, v_d, step_width: float, swing_side: str):
+        """Foot placement relative to the stance sole, stance heading frame [m]: the predicted CoM
+        minus Eq. (desired_step)'s next state, the latter taken in the turned next step frame."""
+        x_T, y_T, L_x_T, L_y_T = predicted
+        c, s = math.cos(turn), math.sin(turn)
+        L_x_n, L_y_n = c * L_x_T + s * L_y_T, -s * L_x_T + c * L_y_T  # momentum in the next frame
+        sp_x, sp_y, sw = self.offsets(v_d, step_width, swing_side)
+        m, dz = self.m, self.dz
+        x_next, _ = alip.next_state_from_prediction(L_x_n, L_y_n, m, dz, self.k_p[0], sp_x, sp_y, sw)
+        _, y_next = alip.next_state_from_prediction(L_x_n, L_y_n, m, dz, self.k_p[1], sp_x, sp_y, sw)
+        return (x_T - (c * x_next - s * y_next), y_T - (s * x_next + c * y_next))
+
+    def clamp(self, step, swing_side: str) -> tuple[float, float]:
+        """Kinematic limits in the stance heading frame: reach, and no leg crossing [m]."""
         g = self.gait
         sign = 1.0 if swing_side == "left" else -1.0
-        lateral = np.clip(sign * step[1], g.min_step_width, g.max_step_width)
-        return np.array([np.clip(step[0], -g.max_step_length, g.max_step_length), sign * lateral])
+        lateral = min(max(sign * step[1], g.min_step_width), g.max_step_width)
+        return min(max(step[0], -g.max_step_length), g.max_step_length), sign * lateral

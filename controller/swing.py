@@ -43,24 +43,33 @@ def wrap_angle(angle: float) -> float:
 
 
 def quintic(p0, v0, a0, p1, v1, a1, tau: float) -> np.ndarray:
-    """Coefficients c[0..5] (rows) of p(t) = Σ c_i tⁱ matching (p, v, a) at t = 0 and t = tau."""
-    p0, v0, a0, p1, v1, a1 = (np.atleast_1d(np.asarray(z, dtype=float)) for z in (p0, v0, a0, p1, v1, a1))
-    t = tau
-    d = p1 - (p0 + v0 * t + 0.5 * a0 * t * t)
+    """Coefficients c[0..5] (rows) of p(t) = Σ c_i tⁱ matching (p, v, a) at t = 0 and t = tau.
+
+    With d = p1 − (p0 + v0 τ + a0 τ²/2), e = v1 − (v0 + a0 τ), f = a1 − a0:
+    c3 = (20 d − 8 e τ + f τ²)/(2τ³), c4 = (−30 d + 14 e τ − 2 f τ²)/(2τ⁴), c5 = (12 d − 6 e τ + f τ²)/(2τ⁵).
+    Works on floats or on equal-length arrays (one column per coordinate).
+    """
+    t, t2 = tau, tau * tau
+    d = p1 - (p0 + v0 * t + 0.5 * a0 * t2)
     e = v1 - (v0 + a0 * t)
     f = a1 - a0
-    c3 = (20 * d - 8 * e * t + f * t * t) / (2 * t ** 3)
-    c4 = (-30 * d + 14 * e * t - 2 * f * t * t) / (2 * t ** 4)
-    c5 = (12 * d - 6 * e * t + f * t * t) / (2 * t ** 5)
+    k3 = 1.0 / (2.0 * t2 * t)
+    c3 = (20.0 * d - 8.0 * e * t + f * t2) * k3
+    c4 = (-30.0 * d + 14.0 * e * t - 2.0 * f * t2) * (k3 / t)
+    c5 = (12.0 * d - 6.0 * e * t + f * t2) * (k3 / t2)
     return np.array([p0, v0, 0.5 * a0, c3, c4, c5])
 
 
-def evaluate(c: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(p, v, a) of a quintic at t."""
-    p = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
-    v = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])))
-    a = 2 * c[2] + t * (6 * c[3] + t * (12 * c[4] + t * 20 * c[5]))
+def evaluate(c: np.ndarray, t: float) -> tuple:
+    """(p, v, a) of a quintic at t (floats or arrays, as the coefficients)."""
+    c0, c1, c2, c3, c4, c5 = c
+    p = c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5))))
+    v = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
+    a = 2.0 * c2 + t * (6.0 * c3 + t * (12.0 * c4 + t * 20.0 * c5))
     return p, v, a
+
+
+_ZERO3 = np.zeros(3)
 
 
 class SwingTrajectory:
@@ -72,12 +81,13 @@ class SwingTrajectory:
         self.config, self.duration = config, duration
         self.p_start = np.asarray(p_start, dtype=float).copy()
         z0 = self.p_start[2]
-        self._xy_yaw = quintic(np.r_[self.p_start[:2], yaw_start], np.zeros(3), np.zeros(3),
-                               np.r_[self.p_start[:2], yaw_start], np.zeros(3), np.zeros(3), duration)
+        start = np.array([self.p_start[0], self.p_start[1], yaw_start])
+        zero = np.zeros(3)
+        self._xy_yaw = quintic(start, zero, zero, start, zero, zero, duration)
         self._t_plan = 0.0
         self._z = quintic(z0, 0.0, 0.0, z0 + config.height, 0.0, 0.0, 0.5 * duration)
         self._z_t0, self._z_descending = 0.0, False
-        self.target = np.r_[self.p_start, yaw_start]
+        self.target = np.array([self.p_start[0], self.p_start[1], self.p_start[2], yaw_start])
 
     def speed_up(self, t: float) -> None:
         """Shorten the swing to land as soon as allowed (never lengthens it)."""
@@ -90,10 +100,10 @@ class SwingTrajectory:
         if t < self.config.freeze_fraction * self.duration:
             yaw_now = float(xy_yaw[0][2])
             yaw_target = yaw_now + wrap_angle(yaw_target - yaw_now)  # turn the short way round
-            self.target = np.r_[p_target, yaw_target]
+            self.target = np.array([p_target[0], p_target[1], p_target[2], yaw_target])
         horizon = self.duration - t
         if horizon > self.MIN_HORIZON:
-            self._xy_yaw = quintic(*xy_yaw, self.target[[0, 1, 3]], np.zeros(3), np.zeros(3), horizon)
+            self._xy_yaw = quintic(*xy_yaw, self.target[[0, 1, 3]], _ZERO3, _ZERO3, horizon)
             self._t_plan = t
         z, vz, az = self._height(t)
         return self._reference(xy_yaw, (z, vz, az))
@@ -103,7 +113,7 @@ class SwingTrajectory:
         if t >= self.duration:  # late: keep descending until contact
             z_td = self.target[2]
             return z_td - c.touchdown_speed * (t - self.duration), -c.touchdown_speed, 0.0
-        z, vz, az = (float(w[0]) for w in evaluate(self._z, t - self._z_t0))
+        z, vz, az = (float(w) for w in evaluate(self._z, t - self._z_t0))
         if not self._z_descending and t >= 0.5 * self.duration:
             self._z_descending = True
         if self._z_descending:

@@ -144,7 +144,7 @@ class Walker:
         cop_lead = self._cop(terms, self.hold[lead], self.hold[lead].p)
         net = (1 - ramp) * cop_trail + ramp * cop_lead  # the pendulum base glides trail → lead
         refs.cop = {(trail, lead): net}
-        self.status.pendulum_base, self.status.cop_desired = base, np.r_[net, self.hold[lead].p[2]]
+        self.status.pendulum_base, self.status.cop_desired = base, np.array([net[0], net[1], self.hold[lead].p[2]])
         return refs
 
     def _common(self, yaw: float, q_posture) -> WbcReferences:

@@ -43,7 +43,7 @@ class WeightShift:
     def reference(self, t: float) -> ComReference:
         """CoM reference at time t [s] (world)."""
         tau = min(max(t - self.t0, 0.0), self.duration)
-        y, vy, ay = (float(v[0]) for v in evaluate(self._lateral, tau))
+        y, vy, ay = (float(v) for v in evaluate(self._lateral, tau))
         p = self.midpoint + self.R_heading @ np.array([self.x, y, 0.0])
         p[2] = self.z
         return ComReference(p, self.R_heading @ np.array([0.0, vy, 0.0]), self.R_heading @ np.array([0.0, ay, 0.0]))

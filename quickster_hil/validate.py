@@ -38,80 +38,120 @@ def flat(rows) -> list[float]:
     return [x for row in rows for x in row]
 
 
-def joint_arrays(msg, names: Sequence[str], arrays: Sequence[tuple[str, float]]) -> None:
+class NumericFields:
+    """Finiteness and |x| <= limit for several numeric fields in one numpy pass.
+
+    Fields named in `nested` are 2-D arrays (flattened). When the fast check fails, the
+    per-field check runs to raise a MessageRejected that names the field.
+    """
+
+    def __init__(self, fields: Sequence[tuple[str, float]], nested: Sequence[str] = ()):
+        self.fields, self.nested = tuple(fields), frozenset(nested)
+        self._limits: dict[tuple[int, ...], np.ndarray] = {}
+
+    def _values(self, msg, name: str):
+        value = getattr(msg, name)
+        return flat(value) if name in self.nested else value
+
+    def check(self, msg) -> None:
+        values: list[float] = []
+        lengths = []
+        for name, _ in self.fields:
+            v = self._values(msg, name)
+            values.extend(v)
+            lengths.append(len(v))
+        key = tuple(lengths)
+        limits = self._limits.get(key)
+        if limits is None:
+            limits = np.repeat([lim for _, lim in self.fields], lengths)
+            self._limits[key] = limits
+        a = np.array(values, dtype=float)
+        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= limits)):
+            for name, limit in self.fields:
+                finite(self._values(msg, name), name, limit)
+
+
+def joint_arrays(msg, names: tuple[str, ...], fields: Sequence[str]) -> None:
+    """Joint count, joint names (in model order) and per-joint array sizes."""
     n = len(names)
     if msg.num_joints != n:
         raise MessageRejected(f"num_joints = {msg.num_joints}, model has {n}")
-    if tuple(msg.joint_name) != tuple(names):
+    if tuple(msg.joint_name) != names:
         bad = next((a, b) for a, b in zip(msg.joint_name, names) if a != b)
         raise MessageRejected(f"joint names differ from the model: {bad[0]!r} where {bad[1]!r} expected")
-    for field, limit in arrays:
-        values = getattr(msg, field)
-        if len(values) != n:
-            raise MessageRejected(f"{field} has {len(values)} entries, expected {n}")
-        finite(values, field, limit)
+    for field in fields:
+        if len(getattr(msg, field)) != n:
+            raise MessageRejected(f"{field} has {len(getattr(msg, field))} entries, expected {n}")
 
 
 def unit_quaternion(quat_wxyz, what: str) -> None:
-    finite(quat_wxyz, what, 2.0)
+    if len(quat_wxyz) != 4 or not all(math.isfinite(x) for x in quat_wxyz):
+        raise MessageRejected(f"{what} is not 4 finite numbers")
     norm = math.sqrt(sum(x * x for x in quat_wxyz))
     if abs(norm - 1.0) > 1e-2:
         raise MessageRejected(f"{what} has norm {norm:.4f}, not a unit quaternion")
 
 
 def make_robot_state(names: Sequence[str]) -> Validator:
+    names = tuple(names)
+    numbers = NumericFields([("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY),
+                             ("tau_measured", MAX_ABS_TORQUE), ("imu_gyro", MAX_ABS_RATE),
+                             ("imu_accel", MAX_ABS_ACCEL), ("wrench_left_in_sole", MAX_ABS_FORCE),
+                             ("wrench_right_in_sole", MAX_ABS_FORCE)])
+
     def validate(msg) -> None:
-        joint_arrays(msg, names, [("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY),
-                                  ("tau_measured", MAX_ABS_TORQUE)])
+        joint_arrays(msg, names, ("q", "qd", "tau_measured"))
+        numbers.check(msg)
         unit_quaternion(msg.imu_quat_wxyz, "imu_quat_wxyz")
-        finite(msg.imu_gyro, "imu_gyro", MAX_ABS_RATE)
-        finite(msg.imu_accel, "imu_accel", MAX_ABS_ACCEL)
-        finite(msg.wrench_left_in_sole, "wrench_left_in_sole", MAX_ABS_FORCE)
-        finite(msg.wrench_right_in_sole, "wrench_right_in_sole", MAX_ABS_FORCE)
     return validate
 
 
 def make_joint_command(names: Sequence[str]) -> Validator:
     names = tuple(names)
+    numbers = NumericFields([("tau_ff", MAX_ABS_TORQUE), ("q_des", MAX_ABS_JOINT_ANGLE),
+                             ("qd_des", MAX_ABS_JOINT_VELOCITY), ("kp", MAX_ABS_GAIN), ("kd", MAX_ABS_GAIN)])
 
     def validate(msg) -> None:
         if msg.mode not in (msg.MODE_TORQUE, msg.MODE_DAMPING):
             raise MessageRejected(f"mode = {msg.mode} is not MODE_TORQUE or MODE_DAMPING")
-        joint_arrays(msg, names, [("tau_ff", MAX_ABS_TORQUE), ("q_des", MAX_ABS_JOINT_ANGLE),
-                                  ("qd_des", MAX_ABS_JOINT_VELOCITY), ("kp", MAX_ABS_GAIN),
-                                  ("kd", MAX_ABS_GAIN)])
+        joint_arrays(msg, names, ("tau_ff", "q_des", "qd_des", "kp", "kd"))
+        numbers.check(msg)
         if min(msg.kp) < 0 or min(msg.kd) < 0:
             raise MessageRejected("negative PD gain")
     return validate
 
 
-def _floating_base(msg, base_quat_field: str) -> None:
-    finite(msg.base_position_in_world, "base_position_in_world", MAX_ABS_POSITION)
-    unit_quaternion(getattr(msg, base_quat_field), base_quat_field)
-    finite(msg.base_velocity_in_world, "base_velocity_in_world", MAX_ABS_VELOCITY)
-    finite(msg.base_angular_velocity_in_base, "base_angular_velocity_in_base", MAX_ABS_RATE)
-    finite(flat(msg.foot_position_in_world), "foot_position_in_world", MAX_ABS_POSITION)
+FLOATING_BASE = [("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY),
+                 ("base_position_in_world", MAX_ABS_POSITION), ("base_velocity_in_world", MAX_ABS_VELOCITY),
+                 ("base_angular_velocity_in_base", MAX_ABS_RATE), ("foot_position_in_world", MAX_ABS_POSITION)]
 
 
 def make_state_estimate(names: Sequence[str]) -> Validator:
+    names = tuple(names)
+    numbers = NumericFields(FLOATING_BASE + [("contact_probability", 1.0), ("covariance_diagonal", 1e12)],
+                            nested=("foot_position_in_world",))
+
     def validate(msg) -> None:
-        joint_arrays(msg, names, [("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY)])
-        _floating_base(msg, "base_quat_wxyz")
-        finite(msg.contact_probability, "contact_probability", 1.0)
+        joint_arrays(msg, names, ("q", "qd"))
         if len(msg.covariance_diagonal) != msg.num_states or len(msg.state_name) != msg.num_states:
             raise MessageRejected("covariance_diagonal/state_name sizes differ from num_states")
-        finite(msg.covariance_diagonal, "covariance_diagonal", 1e12)
         if len(msg.innovation) != msg.num_innovations:
             raise MessageRejected("innovation size differs from num_innovations")
+        numbers.check(msg)
+        unit_quaternion(msg.base_quat_wxyz, "base_quat_wxyz")
     return validate
 
 
 def make_sim_truth(names: Sequence[str]) -> Validator:
+    names = tuple(names)
+    numbers = NumericFields(FLOATING_BASE + [("com_position_in_world", MAX_ABS_POSITION),
+                                             ("com_velocity_in_world", MAX_ABS_VELOCITY)],
+                            nested=("foot_position_in_world",))
+
     def validate(msg) -> None:
-        joint_arrays(msg, names, [("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY)])
-        _floating_base(msg, "base_quat_wxyz")
-        finite(msg.com_position_in_world, "com_position_in_world", MAX_ABS_POSITION)
-        finite(msg.com_velocity_in_world, "com_velocity_in_world", MAX_ABS_VELOCITY)
+        joint_arrays(msg, names, ("q", "qd"))
+        numbers.check(msg)
+        unit_quaternion(msg.base_quat_wxyz, "base_quat_wxyz")
     return validate
 
 

@@ -9,7 +9,7 @@ from controller.swing import SwingConfig, SwingTrajectory, evaluate, quintic, wr
 def test_quintic_meets_its_boundary_conditions():
     c = quintic(0.1, -0.2, 0.3, 1.0, 0.5, -0.4, 0.7)
     for t, expected in ((0.0, (0.1, -0.2, 0.3)), (0.7, (1.0, 0.5, -0.4))):
-        np.testing.assert_allclose([float(v[0]) for v in evaluate(c, t)], expected, atol=1e-12)
+        np.testing.assert_allclose([float(v) for v in evaluate(c, t)], expected, atol=1e-12)
 
 
 def run_swing(targets, dt=0.001, duration=0.55):
