@@ -61,3 +61,20 @@ def stop(proc: subprocess.Popen, grace_s: float = 5.0) -> int | None:
     except (ProcessLookupError, PermissionError):
         pass
     return proc.wait()
+
+
+def run_cli(args: list[str], timeout_s: float, log_path: Path | None = None) -> int:
+    """Run `quickster-hil ARGS` to completion in its own process group; kill it at the deadline."""
+    out = open(log_path, "wb") if log_path else subprocess.DEVNULL
+    proc = subprocess.Popen(quickster(*args), stdout=out, stderr=subprocess.STDOUT, cwd=ROOT,
+                            start_new_session=True)
+    try:
+        return proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        stop(proc)
+        raise
+    finally:
+        if proc.poll() is None:
+            stop(proc)
+        if log_path:
+            out.close()

@@ -1,0 +1,51 @@
+"""Run scenarios through the real `quickster-hil run` (separate processes, real LCM, real
+MuJoCo) and read back what they wrote: summary.json and the LCM log."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import lcm
+import numpy as np
+
+import lcmtypes
+from helpers.procs import fresh_url, run_cli
+
+RUN_TIMEOUT_S = 600.0  # wall; a 20 s lockstep walk takes about 1 min here
+
+
+@dataclass
+class Run:
+    out: Path
+    summary: dict
+    exit_code: int
+
+    def truth(self) -> dict[str, np.ndarray]:
+        """SIM_TRUTH from the LCM log: t [s], com [m], base_position [m]."""
+        rows = []
+        for event in lcm.EventLog(str(self.out / "log.lcm"), "r"):
+            if event.channel == "SIM_TRUTH":
+                msg = lcmtypes.sim_truth_t.decode(event.data)
+                rows.append((msg.utime * 1e-6, *msg.com_position_in_world, *msg.base_position_in_world))
+        a = np.unique(np.array(rows), axis=0)
+        return {"t": a[:, 0], "com": a[:, 1:4], "base_position": a[:, 4:7]}
+
+
+def run(tmp_path: Path, scenario: str, *args: str, recorder: bool = False) -> Run:
+    out = tmp_path / "run"
+    cli = ["run", scenario, "--out", str(out), "--lcm-url", fresh_url(), "--quiet", *args]
+    if not recorder:
+        cli.append("--no-recorder")
+    code = run_cli(cli, RUN_TIMEOUT_S, tmp_path / "launcher.log")
+    summary_path = out / "summary.json"
+    assert summary_path.exists(), (tmp_path / "launcher.log").read_text()[-3000:]
+    return Run(out, json.loads(summary_path.read_text()), code)
+
+
+def describe(r: Run) -> str:
+    """A short line for assertion messages."""
+    s = r.summary
+    return (f"fell={s['fell']} at {s['fall_time_s']}, commanded={s['commanded']}, achieved={s['achieved']}, "
+            f"steps={s['steps']}, error={s.get('error')}, logs in {r.out / 'logs'}")
