@@ -1,0 +1,101 @@
+"""Recordings of real multi-process runs (issue: Rerun recordings, LCM logs, rebuild, inspect)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import lcm
+import pytest
+
+from helpers.procs import ROOT, fresh_url, quickster, stop
+from quickster_hil import channels
+from quickster_hil.recorder import paths as P
+from recorder.rrd_contents import rerun_cli, temporal_rows
+from runs import describe, run
+
+pytestmark = pytest.mark.integration
+CONTRACT = [c for c in channels.ALL if c != channels.HEARTBEAT]
+
+
+def rrd_messages(path: Path) -> Counter:
+    """Messages per channel in a .rrd: one `/bus/count/CH` row per good message, plus errors."""
+    out = Counter()
+    for entity, n in temporal_rows(path).items():
+        for prefix in (P.BUS_COUNT, P.BUS_DECODE_ERRORS, P.BUS_UNKNOWN):
+            if entity.startswith(prefix + "/"):
+                out[entity[len(prefix) + 1:].replace("\\", "")] += n
+    return out
+
+
+def log_messages(path: Path) -> Counter:
+    return Counter(event.channel for event in lcm.EventLog(str(path), "r"))
+
+
+@pytest.fixture(scope="module")
+def standing_minute(tmp_path_factory):
+    return run(tmp_path_factory.mktemp("minute"), "stand", "--duration", "60", recorder=True)
+
+
+def test_recording_verifies_and_holds_every_message_of_the_log(standing_minute):
+    r = standing_minute
+    assert r.exit_code == 0 and not r.summary["fell"], describe(r)
+    rrd, log = r.out / "recording.rrd", r.out / "log.lcm"
+    assert rerun_cli("rrd", "verify", str(rrd)).returncode == 0
+    recorded, logged = rrd_messages(rrd), log_messages(log)
+    assert logged[channels.ROBOT_STATE] >= 60_000
+    for channel in CONTRACT:  # no loss, per channel, over 60 s at 1 kHz
+        assert recorded[channel] == logged[channel], (channel, recorded[channel], logged[channel])
+    assert r.summary["messages"][channels.ROBOT_STATE]["count"] == logged[channels.ROBOT_STATE]
+
+
+def test_recording_has_the_robot_the_plots_and_the_events(standing_minute):
+    rows = temporal_rows(standing_minute.out / "recording.rrd")
+    required = [P.robot_shapes("truth", "boxes"), P.robot_shapes("estimate", "capsules"), P.CONTACT_FORCES,
+                P.COM_TRUTH, P.COP_MEASURED, P.COP_DESIRED, P.velocity("vx", "estimated"), P.velocity("vx", "true"),
+                P.alip("L_y", "current"), f"{P.LEG_LENGTH}/length", P.STATE_FSM, f"{P.QP}/solve_time_ms",
+                f"{P.TIMING}/controller_tick_ms", f"{P.TIMING}/estimator_tick_ms", f"{P.ESTIMATOR}/covariance",
+                P.joint("q", "left_leg"), P.joint("tau_measured", "right_leg"), P.EVENT_HEARTBEAT]
+    assert [p for p in required if not rows[p]] == []
+    assert rows[P.robot_shapes("truth", "boxes")] <= 60 * 60 + 1  # drawn at <= 60 Hz
+
+
+def test_rebuilt_recording_matches_the_live_one(standing_minute, tmp_path):
+    """Equal rows per entity, except the heartbeats and LCM's self-test that the logger records
+    before the recorder subscribes or after it has stopped."""
+    r = standing_minute
+    rebuilt = tmp_path / "rebuilt.rrd"
+    configs = sorted(str(p) for p in r.out.glob("*.toml"))
+    cmd = quickster("record", "--from", str(r.out / "log.lcm"), "--out", str(rebuilt),
+                    *[a for c in configs for a in ("--config-file", c)])
+    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, timeout=900)
+    live_rows, rebuilt_rows = temporal_rows(r.out / "recording.rrd"), temporal_rows(rebuilt)
+    differ = {e for e in set(live_rows) | set(rebuilt_rows) if live_rows.get(e) != rebuilt_rows.get(e)}
+    benign = {e for e in differ if "HEARTBEAT" in e or "LCM_SELF_TEST" in e or e.startswith(
+        (P.EVENT_HEARTBEAT, "/bus/reported", "/states/process"))}
+    assert differ == benign, sorted(differ - benign)
+
+
+def test_ctrl_c_still_leaves_a_readable_recording_and_log(tmp_path):
+    out = tmp_path / "run"
+    argv = quickster("run", "walk", "--vx", "0.4", "--duration", "60", "--out", str(out),
+                     "--lcm-url", fresh_url(), "--quiet")
+    proc = subprocess.Popen(argv, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and not (out / "recording.rrd").exists():
+            time.sleep(0.5)
+        time.sleep(20.0)  # well into the run
+        os.kill(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=180) == 130
+    finally:
+        stop(proc)
+    assert rerun_cli("rrd", "verify", str(out / "recording.rrd")).returncode == 0
+    assert sum(1 for _ in lcm.EventLog(str(out / "log.lcm"), "r")) > 1000
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "interrupted" and summary["sim_time_s"] > 1.0

@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Walking benchmarks through the real stack (`quickster-hil run`, separate processes, lockstep).
+
+    python tools/bench_walking.py top-speed [--speeds 1.0,1.2,1.4,1.6] [--duration 20]
+    python tools/bench_walking.py height-accel [--vx 0.7]
+    python tools/bench_walking.py energy [--vx 0.7]          # rolling contact on vs off
+
+top-speed: walks at each speed for the duration (ramping at the controller's slew limit), and
+reports the mean speed over the second half and whether it fell. height-accel: the peak CoM
+height acceleration over the steady window (the paper: < 0.1 g at 0.7 m/s). energy: the paper's
+rolling-contact comparison — RMS joint mechanical power (all joints; hip, knee, ankle pitch) and
+the positive / negative work of the CoM's forward kinetic energy per step, over the steady
+window, with rolling contact on and off. Prints tables; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as futures
+import json
+import socket
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import lcm
+import numpy as np
+
+import lcmtypes
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_url() -> str:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("", 0))
+        return f"udpm://239.255.76.67:{s.getsockname()[1]}?ttl=0"
+
+
+def run_walk(out: Path, vx: float, duration: float, *extra: str) -> dict:
+    cmd = [sys.executable, "-m", "quickster_hil", "run", "walk", "--vx", str(vx), "--duration", str(duration),
+           "--out", str(out), "--lcm-url", free_url(), "--quiet", "--no-recorder", *extra]
+    subprocess.run(cmd, cwd=ROOT, timeout=1800, check=False)
+    return json.loads((out / "summary.json").read_text())
+
+
+def top_speed(args) -> None:
+    speeds = [float(v) for v in args.speeds.split(",")]
+    with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
+        jobs = {v: pool.submit(run_walk, Path(tmp) / f"v{v}", v, args.duration) for v in speeds}
+        print(f"{'commanded m/s':>14} {'achieved m/s':>13} {'fell':>6} {'steps':>6}")
+        for v, job in jobs.items():
+            s = job.result()
+            print(f"{v:14.2f} {s['achieved']['vx']:13.3f} {str(s['fell']):>6} {s['steps']:>6}")
+
+
+def height_accel(args) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        s = run_walk(Path(tmp) / "w", args.vx, args.duration)
+    print(f"walking {args.vx} m/s: achieved {s['achieved']['vx']:.3f} m/s, fell {s['fell']}, "
+          f"max CoM height acceleration {s['max_com_height_accel_g']:.3f} g over {s['steady_window_s']} s")
+
+
+def log_series(log: Path, window: tuple[float, float]):
+    """(t, joint power per joint [W], CoM forward velocity [m/s], touchdown count) in the window."""
+    power, t_p, vcom, t_v = [], [], [], []
+    steps = set()
+    for event in lcm.EventLog(str(log), "r"):
+        if event.channel == "ROBOT_STATE":
+            m = lcmtypes.robot_state_t.decode(event.data)
+            if window[0] <= m.utime * 1e-6 <= window[1]:
+                t_p.append(m.utime * 1e-6)
+                power.append(np.array(m.tau_measured) * np.array(m.qd))
+        elif event.channel == "SIM_TRUTH":
+            m = lcmtypes.sim_truth_t.decode(event.data)
+            if window[0] <= m.utime * 1e-6 <= window[1]:
+                t_v.append(m.utime * 1e-6)
+                vcom.append(m.com_velocity_in_world[0])
+        elif event.channel == "CONTROLLER_STATUS":
+            m = lcmtypes.controller_status_t.decode(event.data)
+            if window[0] <= m.utime * 1e-6 <= window[1]:
+                steps.add(m.step_count)
+    return np.array(t_p), np.array(power), np.array(t_v), np.array(vcom), max(len(steps) - 1, 1)
+
+
+def energy_metrics(out: Path, summary: dict, mass: float, names: list[str]) -> dict:
+    window = tuple(summary["steady_window_s"])
+    t_p, power, t_v, vcom, steps = log_series(out / "log.lcm", window)
+    _, idx = np.unique(t_v, return_index=True)
+    t_v, vcom = t_v[idx], vcom[idx]
+    dE = mass * vcom[1:] * np.diff(vcom)  # d(½ m v²) per sample [J]
+    pitch = [i for i, n in enumerate(names) if n.endswith(("hip_pitch", "knee", "ankle_pitch"))]
+    return {
+        "achieved_vx": summary["achieved"]["vx"],
+        "rms_power_all_W": float(np.sqrt(np.mean(power.sum(axis=1) ** 2))),
+        "rms_power_leg_pitch_W": float(np.sqrt(np.mean(power[:, pitch].sum(axis=1) ** 2))),
+        "com_positive_work_per_step_J": float(dE[dE > 0].sum() / steps),
+        "com_negative_work_per_step_J": float(-dE[dE < 0].sum() / steps),
+    }
+
+
+def energy(args) -> None:
+    from quickster_hil.model import load_model
+
+    robot = load_model()
+    names = list(robot.joint_names)
+    cases = {"rolling on": (), "rolling off": ("--controller-set", "walking.rolling_contact.enabled=false")}
+    with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
+        jobs = {k: pool.submit(run_walk, Path(tmp) / k.replace(" ", "_"), args.vx, args.duration, *extra)
+                for k, extra in cases.items()}
+        rows = {k: energy_metrics(Path(tmp) / k.replace(" ", "_"), j.result(), robot.total_mass, names)
+                for k, j in jobs.items()}
+    keys = list(next(iter(rows.values())))
+    print(f"walking {args.vx} m/s, steady window:")
+    print(f"  {'':32s}" + "".join(f"{k:>14s}" for k in rows))
+    for key in keys:
+        print(f"  {key:32s}" + "".join(f"{rows[k][key]:14.3f}" for k in rows))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    p = sub.add_parser("top-speed")
+    p.add_argument("--speeds", default="1.0,1.2,1.4,1.6")
+    p.add_argument("--duration", type=float, default=20.0)
+    p.add_argument("--jobs", type=int, default=2)
+    p.set_defaults(fn=top_speed)
+    for name, fn in (("height-accel", height_accel), ("energy", energy)):
+        p = sub.add_parser(name)
+        p.add_argument("--vx", type=float, default=0.7)
+        p.add_argument("--duration", type=float, default=20.0)
+        p.add_argument("--jobs", type=int, default=2)
+        p.set_defaults(fn=fn)
+    args = parser.parse_args()
+    args.fn(args)
+
+
+if __name__ == "__main__":
+    main()
