@@ -6,8 +6,8 @@ import pytest
 from controller.step_correction import StepCorrection, StepCorrectionConfig
 
 
-def test_integrates_a_steady_speed_loss_away():
-    """Plant: achieved stride speed = 0.8 (v_cmd + I_v) (20 % collision loss)."""
+def test_learns_the_speed_ratio_of_a_lossy_plant():
+    """Plant: achieved stride speed = 0.8 v_eff (20 % collision loss) → g = 1.25."""
     corr = StepCorrection(StepCorrectionConfig())
     T, v_cmd, p, t, y = 0.5775, np.array([0.5, 0.0, 0.0]), np.zeros(3), 0.0, 0.1375
     for k in range(80):
@@ -17,7 +17,9 @@ def test_integrates_a_steady_speed_loss_away():
         y = -y
         corr.on_touchdown(t, p, np.array([p[0], y, 0.0]), 0.0, v_cmd, 0.275)
     assert corr.v_stride[0] == pytest.approx(0.5, abs=0.01)
-    assert corr.I_v[0] == pytest.approx(0.125, abs=0.01)
+    assert corr.ratio[0] == pytest.approx(1.25, abs=0.01)
+    corr.reset()  # a new walking episode keeps what was learned
+    assert corr.ratio[0] == pytest.approx(1.25, abs=0.01)
 
 
 def test_ignores_strides_while_the_command_changes():
@@ -27,4 +29,4 @@ def test_ignores_strides_while_the_command_changes():
         v_cmd = np.array([0.1 * k, 0.0, 0.0])  # ramping
         p = p + np.array([0.01, 0.0, 0.0])
         corr.on_touchdown(0.5 * (k + 1), p, np.array([p[0], 0.1 * (-1) ** k, 0.0]), 0.0, v_cmd, 0.275)
-    assert np.all(corr.I_v == 0.0) and corr.I_mu == 0.0
+    assert np.all(corr.ratio == 1.0) and corr.I_mu == 0.0
