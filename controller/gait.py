@@ -30,7 +30,7 @@ class GaitConfig:
     swing_duration: float = 0.55  # T_ss, s at or below `slow_speed` (IHMC default)
     # Faster walking takes quicker steps: T_ss falls linearly from swing_duration at slow_speed
     # to fast_swing_duration at fast_speed (|vx| commanded), fixed per step at lift-off.
-    fast_swing_duration: float = 0.40  # s
+    fast_swing_duration: float = 0.30  # s (measured: 1.2 m/s walks; with 0.40 only 1.0 m/s does)
     slow_speed: float = 0.5  # m/s
     fast_speed: float = 1.5  # m/s
     double_support_fraction: float = 0.05  # T_ds / T_ss (IHMC default)
