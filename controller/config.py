@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.core import QuicksterConfig
+from controller.safety import SafetyConfig
 from quickster_hil import config
 from quickster_hil.config import check
 
@@ -24,6 +25,7 @@ class NodeConfig:
 @dataclass(frozen=True)
 class ControllerConfig(QuicksterConfig):
     node: NodeConfig = field(default_factory=NodeConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
 
 
 def load_config(path: str | Path | None, overrides: dict | None = None) -> ControllerConfig:

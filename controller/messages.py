@@ -1,5 +1,6 @@
-"""LCM encoding of the controller's outputs (JOINT_COMMAND, CONTROLLER_STATUS) and decoding
-of WALKING_COMMAND. No logic: plain field copies."""
+"""LCM encoding of the controller's outputs (JOINT_COMMAND, CONTROLLER_STATUS), decoding of
+WALKING_COMMAND, and the CONTROLLER_ARM request (channel, message, validator). No logic beyond
+plain field copies and the hold/damping command layout."""
 
 from __future__ import annotations
 
@@ -8,7 +9,10 @@ import numpy as np
 import lcmtypes
 from controller.core import ControllerOutput, WalkingRequest
 from controller.status import ControllerStatus
-from quickster_hil.bus import stats_fields
+from quickster_hil.bus import MessageRejected, stats_fields
+
+CONTROLLER_ARM = "CONTROLLER_ARM"  # lcmtypes.controller_arm_t: arm / disarm a running controller
+MAX_REQUESTER_LENGTH = 128
 
 
 def joint_command(out: ControllerOutput, joint_names: tuple[str, ...], state_utime: int,
@@ -30,6 +34,38 @@ def damping_command(joint_names: tuple[str, ...], kd: float, state_utime: int,
     n = len(joint_names)
     out = ControllerOutput(True, np.zeros(n), np.full(n, kd), ControllerStatus())
     return joint_command(out, joint_names, state_utime, utime)
+
+
+def hold_command(joint_names: tuple[str, ...], q_hold: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+                 state_utime: int, utime: int) -> lcmtypes.joint_command_t:
+    """PD hold of the posture q_hold [rad] with damping: τ = kp (q_hold − q) − kd q̇ (torque mode)."""
+    msg = lcmtypes.joint_command_t()
+    n = len(joint_names)
+    msg.utime, msg.state_utime, msg.mode = int(utime), int(state_utime), msg.MODE_TORQUE
+    msg.num_joints, msg.joint_name = n, list(joint_names)
+    msg.tau_ff, msg.qd_des = [0.0] * n, [0.0] * n
+    msg.q_des, msg.kp, msg.kd = [float(v) for v in q_hold], kp.tolist(), kd.tolist()
+    return msg
+
+
+def arm_request(action: int, requester: str, utime: int) -> lcmtypes.controller_arm_t:
+    msg = lcmtypes.controller_arm_t()
+    msg.utime, msg.action, msg.requester = int(utime), int(action), requester
+    return msg
+
+
+def validate_arm_request(msg) -> None:
+    if msg.action not in (msg.ACTION_DISARM, msg.ACTION_ARM):
+        raise MessageRejected(f"action = {msg.action} is not ACTION_DISARM or ACTION_ARM")
+    if not 0 < len(msg.requester) <= MAX_REQUESTER_LENGTH or not msg.requester.isprintable():
+        raise MessageRejected(f"requester must be 1-{MAX_REQUESTER_LENGTH} printable characters")
+
+
+def safe_mode_status(utime: int, tick: int, state_source: str, safety_state: str,
+                     message: str) -> ControllerStatus:
+    """What CONTROLLER_STATUS says on a tick the core did not run (disarmed, hold, damping)."""
+    return ControllerStatus(utime=int(utime), tick=int(tick), state_source=state_source,
+                            safety_state=safety_state, fsm_state="none", message=message)
 
 
 def walking_request(msg) -> WalkingRequest:

@@ -60,7 +60,7 @@ def main(args: argparse.Namespace) -> int:
     from estimator.node import run
     from quickster_hil.bus import Bus
 
-    return run(Bus(args.lcm_url), estimator, args.duration)
+    return run(Bus(args.lcm_url), estimator, args.duration, config.watchdog)
 
 
 def _replay(args: argparse.Namespace, estimator) -> int:

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from estimator.watchdog import WatchdogConfig
 from quickster_hil import config as qconfig
 from quickster_hil.config import check
 
@@ -101,6 +102,7 @@ class EstimatorConfig:
     slip: SlipConfig = field(default_factory=SlipConfig)
     bias: BiasConfig = field(default_factory=BiasConfig)
     init: InitConfig = field(default_factory=InitConfig)
+    watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)  # stale / inconsistent sensors (node)
     # First-order low-pass on the joint velocities (published and used by the filter); 0 = off.
     joint_velocity_cutoff_hz: float = 0.0  # Hz
 

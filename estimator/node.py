@@ -1,9 +1,11 @@
-"""The estimator's LCM node: ROBOT_STATE (validated) -> core -> STATE_ESTIMATE, every tick.
+"""The estimator's LCM node: ROBOT_STATE (validated) -> watchdog -> core -> STATE_ESTIMATE.
 
-Thin by design: the filter is estimator/core.py. The node owns what needs a clock or a
-socket: message validation (quickster_hil.validate, bad messages are counted and dropped by
-the bus), the tick time, heartbeats at 10 Hz with channel counts, and clean SIGINT/SIGTERM
-shutdown with a final heartbeat.
+Thin by design: the filter is estimator/core.py, the freshness and consistency checks are
+estimator/watchdog.py. The node owns what needs a clock or a socket: message validation
+(quickster_hil.validate, bad messages are counted and dropped by the bus), the tick time, the
+watchdog's verdicts (an inconsistent sample is answered with valid=false and the reason in
+`status`; while ROBOT_STATE is stale the last estimate is re-published with valid=false on a
+timer), heartbeats at 10 Hz with channel counts, and clean SIGINT/SIGTERM shutdown.
 """
 
 from __future__ import annotations
@@ -12,27 +14,39 @@ import signal
 import sys
 import time
 
+import lcmtypes
 from estimator.core import BadInput, Estimator
+from estimator.watchdog import SensorWatchdog, WatchdogConfig
 from quickster_hil import channels
 from quickster_hil.bus import Bus, Heartbeat
 from quickster_hil.validate import make_robot_state
 
-MAX_MESSAGES_PER_WAKE = 50  # handled before the loop looks at heartbeats and signals again
-WAIT_S = 0.05  # s, longest sleep between loop iterations
+MAX_MESSAGES_PER_WAKE = 50  # handled before the loop looks at heartbeats, timers and signals again
+WAIT_S = 0.01  # s, longest sleep between loop iterations (the stale timer's resolution)
 
 
 def log(text: str) -> None:
     print(f"[estimator] {text}", file=sys.stderr, flush=True)
 
 
+def invalid_copy(estimate, utime: int, reason: str) -> lcmtypes.state_estimate_t:
+    """`estimate` with valid = false, the reason first in `status`, and the given utime."""
+    msg = lcmtypes.state_estimate_t.decode(estimate.encode())
+    msg.utime, msg.valid, msg.status, msg.tick_time_ms = int(utime), False, f"{reason}; {estimate.status}", 0.0
+    return msg
+
+
 class EstimatorNode:
     """Subscribes ROBOT_STATE on `bus`, answers each good one with STATE_ESTIMATE."""
 
-    def __init__(self, bus: Bus, estimator: Estimator):
+    def __init__(self, bus: Bus, estimator: Estimator, watchdog: WatchdogConfig = WatchdogConfig()):
         self.bus, self.estimator = bus, estimator
+        self.watchdog = SensorWatchdog(watchdog)
         self.validate_robot_state = make_robot_state(estimator.joint_names)
         self.last_utime = 0
-        self.published = 0
+        self.last_estimate: lcmtypes.state_estimate_t | None = None
+        self.published = self.invalid_published = 0
+        self.next_stale_publish = 0.0
         self._t_received = 0.0
         bus.subscribe(channels.ROBOT_STATE, self.on_robot_state, validate=self._validate)
 
@@ -42,6 +56,13 @@ class EstimatorNode:
         self.validate_robot_state(msg)
 
     def on_robot_state(self, msg) -> None:
+        verdict = self.watchdog.sample(msg.utime, msg.imu_quat_wxyz, msg.imu_gyro, msg.imu_accel,
+                                       time.monotonic())
+        if not verdict.feed:
+            if self.last_estimate is not None:
+                self._publish(invalid_copy(self.last_estimate, msg.utime, verdict.invalid))
+            self.last_utime = msg.utime
+            return
         try:
             estimate = self.estimator.update(msg)
         except BadInput as exc:  # the validator should have caught it; never publish garbage
@@ -51,12 +72,29 @@ class EstimatorNode:
             return
         if estimate.status.startswith("reset"):
             log(f"warning: {estimate.status}")
+        self.last_estimate = estimate
+        if verdict.invalid:
+            estimate = invalid_copy(estimate, estimate.utime, verdict.invalid)
         estimate.tick_time_ms = (time.perf_counter() - self._t_received) * 1e3
-        self.bus.publish(channels.STATE_ESTIMATE, estimate)
-        self.published += 1
+        self._publish(estimate)
         self.last_utime = msg.utime
 
-    def heartbeat_status(self) -> str:
+    def _publish(self, estimate) -> None:
+        self.bus.publish(channels.STATE_ESTIMATE, estimate)
+        self.published += 1
+        self.invalid_published += not estimate.valid
+
+    def check_stale(self, wall: float) -> str:
+        """While ROBOT_STATE is stale, re-publish the last estimate as invalid on a timer."""
+        reason = self.watchdog.stale(wall)
+        if reason and self.last_estimate is not None and wall >= self.next_stale_publish:
+            self.next_stale_publish = wall + self.watchdog.config.stale_publish_period
+            self._publish(invalid_copy(self.last_estimate, self.last_estimate.utime, reason))
+        return reason
+
+    def heartbeat_status(self, stale: str) -> str:
+        if stale:
+            return stale
         return "ok" if self.published else "waiting"
 
     def spin_once(self, timeout_s: float) -> int:
@@ -69,9 +107,10 @@ class EstimatorNode:
         return handled
 
 
-def run(bus: Bus, estimator: Estimator, duration_s: float | None = None) -> int:
+def run(bus: Bus, estimator: Estimator, duration_s: float | None = None,
+        watchdog: WatchdogConfig = WatchdogConfig()) -> int:
     """Serve until SIGINT/SIGTERM (or duration_s of wall time); a final heartbeat on exit."""
-    node = EstimatorNode(bus, estimator)
+    node = EstimatorNode(bus, estimator, watchdog)
     heartbeat = Heartbeat(bus, "estimator")
     stop = {"now": False}
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -80,12 +119,11 @@ def run(bus: Bus, estimator: Estimator, duration_s: float | None = None) -> int:
     log(f"listening on {bus.url}")
     while not stop["now"] and (deadline is None or time.monotonic() < deadline):
         node.spin_once(WAIT_S)
-        # The stale-sensor watchdog belongs here (a later issue): when ROBOT_STATE stops or is
-        # inconsistent for longer than its timeout, publish the last estimate with valid=false
-        # and the reason in `status`. Until then an estimate is only published on ROBOT_STATE.
-        heartbeat.maybe_send(node.last_utime, node.heartbeat_status())
+        stale = node.check_stale(time.monotonic())
+        heartbeat.maybe_send(node.last_utime, node.heartbeat_status(stale))
     heartbeat.maybe_send(node.last_utime, "exiting", force=True)
-    d = estimator.diagnostics
-    log(f"exiting: {node.published} estimates, {d.duplicates} duplicates, {d.resets} resets, "
-        f"slip events {d.slip_events}, ROBOT_STATE {bus.counts().get(channels.ROBOT_STATE)}")
+    d, w = estimator.diagnostics, node.watchdog.counts
+    log(f"exiting: {node.published} estimates ({node.invalid_published} invalid), {d.duplicates} "
+        f"duplicates, {d.resets} resets, slip events {d.slip_events}, watchdog {w}, "
+        f"ROBOT_STATE {bus.counts().get(channels.ROBOT_STATE)}")
     return 0

@@ -4,6 +4,7 @@ DO NOT MODIFY BY HAND!!!!
 lcm-gen 1.5.3
 """
 
+from .controller_arm_t import controller_arm_t as controller_arm_t
 from .controller_status_t import controller_status_t as controller_status_t
 from .heartbeat_t import heartbeat_t as heartbeat_t
 from .joint_command_t import joint_command_t as joint_command_t

@@ -21,6 +21,11 @@ from quickster_hil import channels
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's default group, loopback only (ttl=0)
 URL_ENV = "QUICKSTER_LCM_URL"
+# LCM drops messages silently when a reader lags: its per-subscription queue holds 30 messages by
+# default and the socket buffer ~212 kB (~140 messages of the whole bus). Measured: a burst of
+# 2000 x 1.5 kB messages arrives whole only with both raised (30 / 650 / 1750 of 2000 otherwise).
+RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024  # this machine's rmem_max; a local socket option only
+QUEUE_CAPACITY = 10_000  # messages per subscription: 10 s of a 1 kHz channel
 
 
 class MessageRejected(ValueError):
@@ -38,6 +43,13 @@ def default_url() -> str:
 def url_with_port(port: int) -> str:
     """The default multicast group on another port (tests use one port each)."""
     return f"udpm://239.255.76.67:{port}?ttl=0"
+
+
+def with_receive_buffer(url: str, size: int = RECEIVE_BUFFER_BYTES) -> str:
+    """The same LCM URL with a larger socket receive buffer (unless it sets one already)."""
+    if "recv_buf_size=" in url or not url.startswith("udpm://"):
+        return url
+    return f"{url}{'&' if '?' in url else '?'}recv_buf_size={size}"
 
 
 @dataclass
@@ -60,13 +72,14 @@ class Bus:
 
     def __post_init__(self) -> None:
         if self.lc is None:
+            url = with_receive_buffer(self.url)
             try:
-                self.lc = lcm.LCM(self.url)
+                self.lc = lcm.LCM(url)
             except RuntimeError as exc:  # lcm raises "Couldn't create LCM"
-                raise OSError(f"LCM could not open {self.url}: {exc}") from exc
+                raise OSError(f"LCM could not open {url}: {exc}") from exc
 
     def subscribe(self, channel: str, handler: Callable[[Any], None],
-                  validate: Callable[[Any], None] | None = None, msg_type=None) -> None:
+                  validate: Callable[[Any], None] | None = None, msg_type=None):
         """Call handler(msg) for each good message on `channel` (type from channels.TYPES)."""
         msg_type = msg_type or channels.TYPES[channel]
         stats = self.stats.setdefault(channel, ChannelStats())
@@ -88,7 +101,9 @@ class Bus:
             stats.last_receive_wall = time.monotonic()
             handler(msg)
 
-        self.lc.subscribe(channel, on_message)
+        subscription = self.lc.subscribe(channel, on_message)
+        subscription.set_queue_capacity(QUEUE_CAPACITY)
+        return subscription
 
     def publish(self, channel: str, msg) -> None:
         self.lc.publish(channel, msg.encode())

@@ -12,6 +12,7 @@ WALKING_COMMAND = "WALKING_COMMAND"
 CONTROLLER_STATUS = "CONTROLLER_STATUS"
 SIM_DISTURBANCE = "SIM_DISTURBANCE"
 HEARTBEAT = "HEARTBEAT"
+CONTROLLER_ARM = "CONTROLLER_ARM"
 
 TYPES = {
     ROBOT_STATE: lcmtypes.robot_state_t,
@@ -22,5 +23,6 @@ TYPES = {
     CONTROLLER_STATUS: lcmtypes.controller_status_t,
     SIM_DISTURBANCE: lcmtypes.sim_disturbance_t,
     HEARTBEAT: lcmtypes.heartbeat_t,
+    CONTROLLER_ARM: lcmtypes.controller_arm_t,
 }
 ALL = tuple(TYPES)

@@ -8,10 +8,12 @@ from pathlib import Path
 from typing import Callable
 
 from quickster_hil.bus import Bus
+from quickster_hil.liveness import Liveness
 from quickster_hil.monitor import FallCriteria, Monitor, ProgressLine
 from quickster_hil.process_plan import RunOptions
-from quickster_hil.processes import (Child, ProcessSpec, RunFailed, StartupTimeout, describe_exit,
-                                     first_crash, has_udp_socket, lcm_port, stop_in_order)
+from quickster_hil.processes import (Child, ProcessSpec, RunFailed, StartupTimeout, crash_of, describe_exit,
+                                     first_crash, first_crashed_child, has_udp_socket, lcm_port,
+                                     stop_in_order)
 from quickster_hil.robot import load_robot
 from quickster_hil.scenarios import Scenario
 from quickster_hil.summary import RunRecord, log_counts, summarize
@@ -47,6 +49,8 @@ class Session:
         self.progress_stream = None  # a terminal to draw the progress line on, or None
         self.started_wall = time.monotonic()
         self.ready_wall: float | None = None
+        self.liveness = Liveness(options.heartbeat_timeout_s, self.started_wall)
+        self.restarts: dict[str, int] = {}
 
     def interrupt(self) -> None:
         self.interrupts += 1
@@ -104,6 +108,24 @@ class Session:
 
     # --- the scenario -----------------------------------------------------------------------
 
+    def _check_children(self) -> None:
+        """Like _check, but a child under the restart policy is restarted instead of ending the run."""
+        if self.interrupts:
+            raise Interrupted()
+        child = first_crashed_child(self.children)
+        if child is None:
+            return
+        now, t = time.monotonic(), self.monitor.sim_time_s
+        count = self.restarts.get(child.name, 0)
+        restarting = child.name in self.options.restart and count < self.options.max_restarts
+        self.liveness.died(now, t, child.name, child.pid, describe_exit(child.exit_code), restarting)
+        if not restarting:
+            raise crash_of(child)
+        fresh = Child(child.spec, self.out_dir / "logs", append=True)
+        self.children[self.children.index(child)] = fresh
+        self.restarts[child.name] = count + 1
+        self.liveness.restarted(time.monotonic(), t, fresh.name, fresh.pid, count + 1, self.options.max_restarts)
+
     def play(self, update: Callable[[float | None, float, float], None]) -> str:
         """Run until the sim reaches the duration ("completed") or a fall plus the grace
         ("fell"). `update(sim_time, heading, heading_rate)` sends the scenario's messages.
@@ -112,7 +134,7 @@ class Session:
         progress = ProgressLine(m, self.scenario.duration_s, self.progress_stream) if self.progress_stream else None
         try:
             while not m.finished:
-                self._check()
+                self._check_children()
                 self.pump(0.02)
                 update(m.sim_time_s, *m.heading())
                 if progress:
@@ -126,6 +148,9 @@ class Session:
 
     def _check_liveness(self) -> None:
         now, limit = time.monotonic(), self.options.stall_timeout_s
+        beats = [(c.name, c.pid, getattr(self.monitor.heartbeat(c.name, c.pid), "last_wall", None))
+                 for c in self.children if c.spec.ready == "heartbeat"]
+        self.liveness.observe(now, self.monitor.sim_time_s, beats)
         last_progress = self.monitor.last_truth_wall or self.ready_wall
         if now - last_progress > limit:
             t = self.monitor.sim_time_s
@@ -134,6 +159,9 @@ class Session:
                              f"process status: {self._statuses()}")
         for child in self.children:
             seen = self.monitor.heartbeat(child.name, child.pid)
+            if child.spec.ready == "heartbeat" and seen is None and child.name in self.liveness.awaiting \
+                    and now - self.liveness.awaiting[child.name] > self.options.startup_timeout_s:
+                raise StartupTimeout(child.name, self.options.startup_timeout_s, "a heartbeat after its restart")
             if child.spec.ready == "heartbeat" and seen and now - seen.last_wall > limit:
                 raise ProcessSilent(f"{child.name} (pid {child.pid}) is running but sent no heartbeat "
                                     f"for {now - seen.last_wall:.0f} s", child.name)
@@ -182,6 +210,9 @@ class Session:
             "startup_wall_time_s": None if self.ready_wall is None else self.ready_wall - self.started_wall,
             "total_wall_time_s": time.monotonic() - self.started_wall,
             "launcher_decode_errors": {ch: s.decode_errors for ch, s in self.bus.stats.items()},
+            "process_events": self.liveness.as_json(),
+            "controller_safety": list(m.safety_changes),
+            "restarts": dict(self.restarts),
             "config_files": sorted(p.name for p in self.out_dir.glob("*.toml")),
         })
         return out

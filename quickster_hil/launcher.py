@@ -22,8 +22,8 @@ from quickster_hil.bus import Bus
 from quickster_hil.cli_common import add_common
 from quickster_hil.config import ConfigError, dump_toml
 from quickster_hil.launch_session import Interrupted, RunFailed, Session
-from quickster_hil.process_plan import (RunOptions, full_plan, parse_process_cmd, process_specs,
-                                        write_process_configs)
+from quickster_hil.process_plan import (RESTARTABLE, RunOptions, full_plan, parse_process_cmd,
+                                        process_specs, write_process_configs)
 from quickster_hil.processes import ProcessSpec
 from quickster_hil.robot import load_robot
 from quickster_hil.summary import human_summary
@@ -101,6 +101,13 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--startup-timeout", type=float, default=90.0, help="s to wait for each start stage")
     parser.add_argument("--stall-timeout", type=float, default=20.0,
                         help="s of wall time without sim progress or a process heartbeat before giving up")
+    parser.add_argument("--heartbeat-timeout", type=float, default=0.4,
+                        help="s without a heartbeat before a process is reported silent (a warning; "
+                             "--stall-timeout ends the run)")
+    parser.add_argument("--restart", action="append", default=[], choices=RESTARTABLE, metavar="NAME",
+                        help="restart this process (estimator, controller) when it dies and keep the run "
+                             "going; deaths and returns are reported and listed in summary.json "
+                             "process_events (repeatable)")
     parser.add_argument("--process-cmd", action="append", default=[], metavar="NAME=COMMAND",
                         help="developer override: run COMMAND as process NAME (logger, recorder, sim, "
                              "estimator, controller); placeholders {python} {lcm_url} {model} {out} "
@@ -127,7 +134,8 @@ def run_options(args: argparse.Namespace) -> RunOptions:
         estimator_set=tuple(args.estimator_set), controller_set=tuple(args.controller_set),
         recorder=not args.no_recorder, process_cmd=parse_process_cmd(args.process_cmd),
         startup_timeout_s=args.startup_timeout, stall_timeout_s=args.stall_timeout,
-        fall_grace_s=args.fall_grace, fall_height_m=args.fall_height)
+        fall_grace_s=args.fall_grace, fall_height_m=args.fall_height, restart=tuple(args.restart),
+        heartbeat_timeout_s=args.heartbeat_timeout)
 
 
 def scenario_from(args: argparse.Namespace, name: str) -> scenarios.Scenario:

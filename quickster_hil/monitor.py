@@ -87,6 +87,16 @@ def check_row(row: tuple, quat_at: int) -> None:
         raise MessageRejected("base_quat_wxyz is not a unit quaternion")
 
 
+def check_heartbeat(msg) -> None:
+    if not msg.process or msg.pid <= 0 or msg.num_channels < 0:
+        raise MessageRejected("heartbeat without a process name, pid or channel count")
+
+
+def check_status(msg) -> None:
+    if not (math.isfinite(msg.tick_time_ms) and math.isfinite(msg.qp_solve_time_ms) and msg.step_count >= 0):
+        raise MessageRejected("CONTROLLER_STATUS timing or step count is not plausible")
+
+
 def heading_of_row(row: tuple) -> float:
     """Yaw of the base x axis on the ground [rad], from a truth_row's quat_wxyz."""
     qw, qx, qy, qz = row[4:8]
@@ -143,6 +153,7 @@ class Monitor:
     estimate_tick_ms: list[float] = field(default_factory=list)
     status_rows: list[tuple] = field(default_factory=list)
     fsm_state: str = ""
+    safety_changes: list[dict] = field(default_factory=list)  # CONTROLLER_STATUS safety_state changes
     fall_time_s: float | None = None
     first_truth_wall: float | None = None
     last_truth_wall: float | None = None
@@ -151,8 +162,8 @@ class Monitor:
     def __post_init__(self) -> None:
         self.bus.subscribe(channels.SIM_TRUTH, self._on_truth, lambda m: check_row(truth_row(m), 4))
         self.bus.subscribe(channels.STATE_ESTIMATE, self._on_estimate, lambda m: check_row(estimate_row(m), 4))
-        self.bus.subscribe(channels.CONTROLLER_STATUS, self._on_status)
-        self.bus.subscribe(channels.HEARTBEAT, self._on_heartbeat)
+        self.bus.subscribe(channels.CONTROLLER_STATUS, self._on_status, check_status)
+        self.bus.subscribe(channels.HEARTBEAT, self._on_heartbeat, check_heartbeat)
 
     @property
     def sim_time_s(self) -> float | None:
@@ -199,6 +210,8 @@ class Monitor:
         if not self._in_run(msg.utime):
             return
         self.fsm_state = msg.fsm_state
+        if not self.safety_changes or self.safety_changes[-1]["state"] != msg.safety_state:
+            self.safety_changes.append({"t_s": msg.utime * 1e-6, "state": msg.safety_state, "message": msg.message})
         self.status_rows.append((msg.utime * 1e-6, msg.step_count, msg.tick_time_ms, msg.qp_solve_time_ms))
 
     def _on_heartbeat(self, msg) -> None:

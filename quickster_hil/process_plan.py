@@ -31,11 +31,15 @@ from pathlib import Path
 
 import lcm
 
+from quickster_hil.bus import with_receive_buffer
 from quickster_hil.cli_common import parse_overrides
 from quickster_hil.config import ConfigError, dump_toml
 from quickster_hil.processes import ProcessSpec
 
 PROCESS_NAMES = ("logger", "recorder", "sim", "estimator", "controller")
+# Children `--restart` may restart: they keep no run output of their own (a restarted logger or
+# recorder would truncate log.lcm / the .rrd; a restarted sim would restart sim time).
+RESTARTABLE = ("estimator", "controller")
 # A process CLI module that exposes `resolve_config(args) -> config dataclass` (args parsed by
 # its own add_arguments) gets its resolved config written to DIR/NAME.toml by the launcher.
 CONFIG_HOOK = "resolve_config"
@@ -61,8 +65,17 @@ class RunOptions:
     stall_timeout_s: float = 20.0  # s of wall time without sim progress or a heartbeat -> error
     fall_grace_s: float = 1.0  # s of sim time to keep running after a fall
     fall_height_m: float | None = None  # m, None: a fraction of the robot's standing base height
+    restart: tuple[str, ...] = ()  # children restarted when they die (RESTARTABLE), the run goes on
+    max_restarts: int = 3  # per child and run; one more death ends the run
+    heartbeat_timeout_s: float = 0.4  # s without a heartbeat before a child is reported silent
 
     def __post_init__(self) -> None:
+        bad = sorted(set(self.restart) - set(RESTARTABLE))
+        if bad:
+            raise ConfigError(f"--restart: {bad[0]!r} cannot be restarted (only {', '.join(RESTARTABLE)})")
+        if not 0.15 <= self.heartbeat_timeout_s <= 60.0:
+            raise ConfigError(f"--heartbeat-timeout must be in [0.15, 60] s (heartbeats come at 10 Hz), "
+                              f"got {self.heartbeat_timeout_s}")
         if self.state_source not in ("estimate", "truth"):
             raise ConfigError(f"'state_source' must be 'estimate' or 'truth', got {self.state_source!r}")
         unknown = sorted(set(self.process_cmd) - set(PROCESS_NAMES))
@@ -95,7 +108,6 @@ def expand(command: str, fields: dict[str, str]) -> tuple[str, ...]:
     return tuple(PLACEHOLDER.sub(fill, token) for token in shlex.split(command))
 
 
-LOGGER_RECEIVE_BUFFER = 4 * 1024 * 1024  # bytes: ~0.5 s of the bus at 1 kHz, so the log drops nothing
 
 
 def lcm_logger_executable() -> str:
@@ -105,12 +117,6 @@ def lcm_logger_executable() -> str:
     binary = (Path(lcm.LCM_BIN_DIR) / "lcm-logger").resolve()
     return str(binary) if binary.exists() else (shutil.which("lcm-logger") or "lcm-logger")
 
-
-def with_receive_buffer(url: str, size: int = LOGGER_RECEIVE_BUFFER) -> str:
-    """The same LCM URL with a larger socket receive buffer (a local option only)."""
-    if "recv_buf_size=" in url:
-        return url
-    return f"{url}{'&' if '?' in url else '?'}recv_buf_size={size}"
 
 
 def _quickster(*args: str) -> tuple[str, ...]:

@@ -3,8 +3,8 @@
 Each child runs in its own process group (so a Ctrl-C on the terminal reaches only the
 launcher, which then stops the children in order) and gets a Linux parent-death signal
 (prctl PR_SET_PDEATHSIG = SIGKILL), so even a SIGKILLed launcher takes its children with it.
-stdout and stderr go to DIR/logs/NAME.log. Stopping is SIGINT to the group, then SIGKILL after
-the child's grace period.
+stdout and stderr go to DIR/logs/NAME.log (a restarted child appends to it). Stopping is SIGINT
+to the group, then SIGKILL after the child's grace period.
 """
 
 from __future__ import annotations
@@ -79,11 +79,11 @@ def _parent_death_signal(parent_pid: int) -> Callable[[], None]:
 class Child:
     """One running child process and its log."""
 
-    def __init__(self, spec: ProcessSpec, log_dir: Path):
+    def __init__(self, spec: ProcessSpec, log_dir: Path, append: bool = False):
         self.spec = spec
         self.log_path = log_dir / f"{spec.name}.log"
         self.stopped_by: str | None = None  # once over: "SIGINT" | "SIGKILL" | "crashed" | "exited"
-        self._log = open(self.log_path, "wb")
+        self._log = open(self.log_path, "ab" if append else "wb")
         try:
             self.proc = subprocess.Popen(
                 list(spec.argv), stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
@@ -133,14 +133,24 @@ class Child:
         return "\n".join(text.splitlines()[-lines:])
 
 
-def first_crash(children: list[Child]) -> ProcessCrashed | None:
-    """The first child that has exited although nobody stopped it (reaped, with its log tail)."""
+def first_crashed_child(children: list[Child]) -> Child | None:
+    """The first child that has exited although nobody stopped it (reaped: its exit_code is set)."""
     for child in children:
         if child.stopped_by is None and child.has_exited():
             child.stopped_by = "crashed"
-            code = child.reap()
-            return ProcessCrashed(child.name, code, child.log_path, child.tail())
+            child.reap()
+            return child
     return None
+
+
+def crash_of(child: Child) -> ProcessCrashed:
+    return ProcessCrashed(child.name, child.exit_code, child.log_path, child.tail())
+
+
+def first_crash(children: list[Child]) -> ProcessCrashed | None:
+    """The first child that has exited although nobody stopped it (reaped, with its log tail)."""
+    child = first_crashed_child(children)
+    return None if child is None else crash_of(child)
 
 
 def stop_in_order(children: list[Child], wait: Callable[[float], None], force: Callable[[], bool]) -> None:

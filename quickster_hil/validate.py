@@ -24,6 +24,12 @@ MAX_ABS_POSITION = 1e4  # m
 MAX_ABS_VELOCITY = 50.0  # m/s
 MAX_ABS_RATE = 100.0  # rad/s
 MAX_ABS_ACCEL = 2000.0  # m/s^2
+MAX_UTIME = 10 * 365 * 86400 * 10**6  # us: ten years of robot clock; beyond is garbage
+
+
+def utime(msg) -> None:
+    if not 0 <= msg.utime <= MAX_UTIME:
+        raise MessageRejected(f"utime = {msg.utime} outside [0, {MAX_UTIME}] us")
 
 
 def finite(values: Iterable[float], what: str, limit: float) -> None:
@@ -100,6 +106,7 @@ def make_robot_state(names: Sequence[str]) -> Validator:
                              ("wrench_right_in_sole", MAX_ABS_FORCE)])
 
     def validate(msg) -> None:
+        utime(msg)
         joint_arrays(msg, names, ("q", "qd", "tau_measured"))
         numbers.check(msg)
         unit_quaternion(msg.imu_quat_wxyz, "imu_quat_wxyz")
@@ -132,6 +139,7 @@ def make_state_estimate(names: Sequence[str]) -> Validator:
                             nested=("foot_position_in_world",))
 
     def validate(msg) -> None:
+        utime(msg)
         joint_arrays(msg, names, ("q", "qd"))
         if len(msg.covariance_diagonal) != msg.num_states or len(msg.state_name) != msg.num_states:
             raise MessageRejected("covariance_diagonal/state_name sizes differ from num_states")
@@ -149,6 +157,7 @@ def make_sim_truth(names: Sequence[str]) -> Validator:
                             nested=("foot_position_in_world",))
 
     def validate(msg) -> None:
+        utime(msg)
         joint_arrays(msg, names, ("q", "qd"))
         numbers.check(msg)
         unit_quaternion(msg.base_quat_wxyz, "base_quat_wxyz")

@@ -91,7 +91,7 @@ def _serve(args, cfg: SimConfig, robot, backend: MujocoBackend, bus: Bus) -> int
     if args.viewer:
         backend.open_viewer()
     if not args.quiet:
-        print(_banner(args, cfg, robot), file=sys.stderr, flush=True)
+        print(_banner(args, cfg, robot, backend), file=sys.stderr, flush=True)
     code = 0
     try:
         node.run()
@@ -105,9 +105,14 @@ def _serve(args, cfg: SimConfig, robot, backend: MujocoBackend, bus: Bus) -> int
 
 
 
-def _banner(args, cfg: SimConfig, robot) -> str:
+def _banner(args, cfg: SimConfig, robot, backend: MujocoBackend) -> str:
     mode = "real time" if args.realtime else "lockstep"
     noise = f"noise on (seed {cfg.seed})" if cfg.noise.enabled else "noise off"
     source = f", config {args.config}" if args.config else ""
-    return (f"[sim] {robot.config.name}: {mode}, {noise}, {args.lcm_url}{source}; "
-            f"waiting for JOINT_COMMAND")
+    faults = cfg.faults
+    extras = [f"faults: drop {faults.state_drop_fraction:.1%} of ROBOT_STATE, command latency "
+              f"0-{faults.command_latency_max * 1e3:g} ms"] if (faults.state_drop_fraction or faults.command_latency_max) else []
+    if backend.mismatch is not None:
+        extras.append(backend.mismatch.describe())
+    return "".join([f"[sim] {robot.config.name}: {mode}, {noise}, {args.lcm_url}{source}; "
+                    f"waiting for JOINT_COMMAND"] + [f"\n[sim] {e}" for e in extras])

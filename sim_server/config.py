@@ -1,10 +1,11 @@
 """SimConfig: every tunable number of the sim server, loaded by quickster_hil.config.load.
 
-Sections: [noise] (sensor models), [command] (staleness), [lockstep], [realtime], [damping].
-Defaults live here with their units and reasons; `--config sim.toml` and `--set KEY=VALUE`
-override them, unknown keys are rejected and out-of-range values raise a ConfigError that
-names the dotted key. Model mismatch (mass, friction, actuator scaling) is a later issue and
-will be its own [mismatch] section here.
+Sections: [noise] (sensor models), [command] (staleness), [lockstep], [realtime], [damping],
+[faults] (dropped states, command latency) and [mismatch] (link masses, joint friction): the
+last two are sim-only test conditions, off by default, seeded by `seed` (own random streams,
+so switching them on does not change the sensor noise). Defaults live here with their units
+and reasons; `--config sim.toml` and `--set KEY=VALUE` override them, unknown keys are rejected
+and out-of-range values raise a ConfigError that names the dotted key.
 
 Noise defaults are per-sample standard deviations at the 1 kHz control rate:
 
@@ -118,6 +119,42 @@ class DampingConfig:
 
 
 @dataclass(frozen=True)
+class FaultConfig:
+    # Fraction of ROBOT_STATE publications dropped (SIM_TRUTH is still published): a lossy link.
+    # In lockstep a dropped tick is stepped after lockstep.tick_wait on the held command.
+    state_drop_fraction: float = 0.0
+    # Extra latency before a received JOINT_COMMAND is applied, uniform in [0, max] (real time:
+    # the transport and the drive; in lockstep it only delays the answer).
+    command_latency_max: float = 0.0  # s
+
+    def __post_init__(self) -> None:
+        check(0.0 <= self.state_drop_fraction <= 0.5, "faults.state_drop_fraction",
+              f"must be in [0, 0.5], got {self.state_drop_fraction}")
+        check(0.0 <= self.command_latency_max <= 0.01, "faults.command_latency_max",
+              f"must be in [0, 0.01] s, got {self.command_latency_max}")
+
+
+@dataclass(frozen=True)
+class MismatchConfig:
+    # Each robot link's mass and rotational inertia are scaled together (the link's density) by
+    # its own factor drawn uniformly from [1 - mass_scale, 1 + mass_scale]; the controller and
+    # the estimator keep the nominal model.
+    mass_scale: float = 0.0  # fraction
+    # Added per actuated joint, proportional to its torque limit: Coulomb friction
+    # (MuJoCo frictionloss) and viscous damping (added to the model's own 0.5 N m s/rad).
+    frictionloss_per_torque_limit: float = 0.0  # fraction: 0.01 = 3.5 N m on a knee
+    damping_per_torque_limit: float = 0.0  # s/rad: 0.005 = 1.75 N m s/rad on a knee
+
+    def __post_init__(self) -> None:
+        check(0.0 <= self.mass_scale <= 0.5, "mismatch.mass_scale",
+              f"must be in [0, 0.5], got {self.mass_scale}")
+        check(0.0 <= self.frictionloss_per_torque_limit <= 0.1, "mismatch.frictionloss_per_torque_limit",
+              f"must be in [0, 0.1], got {self.frictionloss_per_torque_limit}")
+        check(0.0 <= self.damping_per_torque_limit <= 0.05, "mismatch.damping_per_torque_limit",
+              f"must be in [0, 0.05] s/rad, got {self.damping_per_torque_limit}")
+
+
+@dataclass(frozen=True)
 class SimConfig:
     seed: int = 0  # seeds every noise draw: a lockstep run is a pure function of it
     control_period: float = 0.001  # s; physics substeps = control_period / model timestep
@@ -126,6 +163,8 @@ class SimConfig:
     lockstep: LockstepConfig = field(default_factory=LockstepConfig)
     realtime: RealtimeConfig = field(default_factory=RealtimeConfig)
     damping: DampingConfig = field(default_factory=DampingConfig)
+    faults: FaultConfig = field(default_factory=FaultConfig)
+    mismatch: MismatchConfig = field(default_factory=MismatchConfig)
 
     def __post_init__(self) -> None:
         check(0 <= self.seed < 2**63, "seed", f"must be in [0, 2^63), got {self.seed}")

@@ -28,6 +28,7 @@ from quickster_hil.robot import SIDES, RobotFiles
 from sim_server import control, messages
 from sim_server.config import SimConfig
 from sim_server.disturbance import Wrench
+from sim_server.mismatch import MismatchReport, apply_mismatch
 from sim_server.mujoco_index import ContactIndex, ModelIndex
 from sim_server.sensors import NoiseModel, SensorReading, foot_wrenches_in_soles
 
@@ -41,12 +42,12 @@ class MujocoBackend:
         self.data = mujoco.MjData(self.model)
         self.index = ModelIndex.build(self.model, robot.config)
         self.joint_names = robot.config.joint_names
+        torque_limits = [robot.config.torque_limits[n] for n in self.joint_names]
+        self.mismatch = self._apply_mismatch(torque_limits) if _mismatched(cfg) else None
         self.substeps = _substeps(cfg.control_period, self.model.opt.timestep)
         self.control_period = self.substeps * self.model.opt.timestep  # s
         self.period_utime = int(round(self.control_period * 1e6))  # µs
-        self.kd_damping = control.damping_gains(
-            [robot.config.torque_limits[n] for n in self.joint_names],
-            cfg.damping.kd_per_torque_limit)
+        self.kd_damping = control.damping_gains(torque_limits, cfg.damping.kd_per_torque_limit)
         self.viewer = None
         self.reset()
 
@@ -152,6 +153,15 @@ class MujocoBackend:
 
     # --- internals --------------------------------------------------------------------
 
+    def _apply_mismatch(self, torque_limits) -> MismatchReport:
+        """[mismatch]: change the simulated robot (seeded by `seed`, own stream), then recompute
+        MuJoCo's derived constants (subtree masses, inverse weights) for it."""
+        rng = np.random.default_rng([self.cfg.seed, 2])
+        report = apply_mismatch(self.model, self.index.base_body, self.index.dof_adr, torque_limits,
+                                self.cfg.mismatch, rng)
+        mujoco.mj_setConst(self.model, self.data)
+        return report
+
     def _prepare(self) -> None:
         """Position and velocity stages at the current state, then this tick's pushes."""
         mujoco.mj_step1(self.model, self.data)
@@ -199,6 +209,11 @@ def foot_contact_wrenches(m, d, contacts: ContactIndex) -> tuple[np.ndarray, np.
     pushed = np.zeros(len(sites), dtype=bool)
     pushed[foot[forces[:, 0] != 0.0]] = True
     return wrenches, pushed
+
+
+def _mismatched(cfg: SimConfig) -> bool:
+    mm = cfg.mismatch
+    return mm.mass_scale > 0.0 or mm.frictionloss_per_torque_limit > 0.0 or mm.damping_per_torque_limit > 0.0
 
 
 def _substeps(control_period: float, timestep: float) -> int:

@@ -6,7 +6,9 @@ state_utime is t_k (up to `lockstep.tick_wait` of wall time, shorter in damping)
 deterministic; real time steps at wall-clock deadlines with the latest command. Either way a
 command staler than `command.timeout` of sim time puts the robot in damping (CommandTracker).
 Before the first command ever, time does not advance and the first state is re-published
-every `lockstep.republish_period` for late subscribers.
+every `lockstep.republish_period` for late subscribers. With [faults] on, a fraction of the
+ticks' ROBOT_STATEs is not published and each command is held for a random extra latency (wall
+time) before the tracker sees it (sim_server/faults.py).
 """
 
 from __future__ import annotations
@@ -16,12 +18,15 @@ import sys
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from quickster_hil import channels, validate
 from quickster_hil.bus import Bus, Heartbeat, MessageRejected
 from sim_server import control
 from sim_server.command_tracker import CommandTracker, Mode
 from sim_server.config import SimConfig
 from sim_server.disturbance import DisturbanceSchedule
+from sim_server.faults import CommandDelay, FaultInjector
 from sim_server.mujoco_backend import MujocoBackend
 from sim_server.pacing import Pacer
 
@@ -56,6 +61,9 @@ class SimNode:
         self.schedule = DisturbanceSchedule(base_body)
         self.heartbeat = Heartbeat(bus, "sim")
         self.pacer = Pacer(backend.control_period, cfg.realtime.max_catchup_ticks)
+        self.faults = FaultInjector(cfg.faults, np.random.default_rng([cfg.seed, 1]))
+        self.delayed = CommandDelay()
+        self.state_dropped = False  # this tick's ROBOT_STATE is lost (faults)
         self.mode, self.reason = Mode.WAITING, ""
         self.stale = False  # damping because the controller went quiet
         self.damping_entries = 0
@@ -70,7 +78,15 @@ class SimNode:
     # --- messages in ------------------------------------------------------------------
 
     def _on_command(self, msg) -> None:
-        self.tracker.offer(control.from_message(msg), msg.state_utime, self.backend.utime)
+        latency = self.faults.command_latency()
+        if latency > 0.0:
+            self.delayed.push(time.perf_counter() + latency, (control.from_message(msg), msg.state_utime))
+        else:
+            self.tracker.offer(control.from_message(msg), msg.state_utime, self.backend.utime)
+
+    def _release_delayed(self) -> None:
+        for command, state_utime in self.delayed.pop_due(time.perf_counter()):
+            self.tracker.offer(command, state_utime, self.backend.utime)
 
     def _validate_disturbance(self, msg) -> None:
         validate.sim_disturbance(msg)
@@ -88,11 +104,13 @@ class SimNode:
         self.backend.set_disturbances(self.schedule.wrenches_at(utime),
                                       self.schedule.terrain_height_at(utime))
         self.published = (self.backend.read_sensors(), self.backend.read_truth())
+        self.state_dropped = self.faults.drop_state()
         self.republish()
 
     def republish(self) -> None:
         state, truth = self.published
-        self.bus.publish(channels.ROBOT_STATE, state)
+        if not self.state_dropped:
+            self.bus.publish(channels.ROBOT_STATE, state)
         self.bus.publish(channels.SIM_TRUTH, truth)
 
     def step(self) -> None:
@@ -121,8 +139,11 @@ class SimNode:
     def pump(self, timeout_s: float) -> None:
         """Handle incoming messages for up to timeout_s of wall time (returns on the first
         batch), and keep the heartbeat and the viewer going."""
+        if len(self.delayed):
+            timeout_s = min(timeout_s, max(0.0, self.delayed.next_due() - time.perf_counter()))
         if self.bus.wait_readable(timeout_s):
             self.bus.drain()
+        self._release_delayed()
         self.heartbeat.maybe_send(self.backend.utime, self.status())
         now = time.monotonic()
         if self.backend.viewer is not None and now >= self.next_viewer_sync:
@@ -201,6 +222,9 @@ class SimNode:
         line = (f"[sim] done: {t:.3f} s sim in {wall_s:.2f} s wall ({rate:.0f} ticks/s, "
                 f"{factor:.2f}x real time), damping entered {self.damping_entries}x, {counts}, "
                 f"commands for future states ignored {self.tracker.ignored_future}")
+        if self.faults.active:
+            line += (f", faults: dropped {self.faults.dropped_states} ROBOT_STATE, delayed "
+                     f"{self.faults.delayed_commands} commands")
         if self.options.realtime:
             line += f", overruns {self.pacer.overruns}, dropped {self.pacer.dropped_s:.3f} s"
         else:

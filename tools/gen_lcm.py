@@ -26,6 +26,10 @@ def lcm_gen_executable() -> str:
 
 
 def generate(out_root: Path) -> Path:
+    """lcm-gen appends to an existing __init__.py, so it is removed first and written whole."""
+    init = out_root / "lcmtypes" / "__init__.py"
+    if init.exists():
+        init.unlink()
     sources = sorted(str(p) for p in (ROOT / "lcmtypes").glob("*.lcm"))
     subprocess.run([lcm_gen_executable(), "--python", "--ppath", str(out_root), *sources], check=True)
     return out_root / "lcmtypes"

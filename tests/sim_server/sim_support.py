@@ -13,6 +13,7 @@ from typing import Callable
 import lcm
 
 import lcmtypes
+from quickster_hil.bus import QUEUE_CAPACITY, with_receive_buffer
 from helpers.procs import quickster
 from quickster_hil import channels
 
@@ -34,10 +35,10 @@ class Listener:
     """Keeps every raw message of some channels, with the perf_counter time it arrived."""
 
     def __init__(self, url: str, channel_names: tuple[str, ...]):
-        self.lc = lcm.LCM(url)
+        self.lc = lcm.LCM(with_receive_buffer(url))
         self.messages: dict[str, list[tuple[float, bytes]]] = {ch: [] for ch in channel_names}
         for ch in channel_names:
-            self.lc.subscribe(ch, self._on_message)
+            self.lc.subscribe(ch, self._on_message).set_queue_capacity(QUEUE_CAPACITY)
         self.hooks: list[Callable[[str, bytes], None]] = []
 
     def _on_message(self, channel: str, data: bytes) -> None:
