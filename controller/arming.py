@@ -28,7 +28,7 @@ class BusKind(enum.Enum):
 class Arming:
     def __init__(self, config: SafetyConfig, joint_names: tuple[str, ...]):
         self.config, self.joint_names = config, tuple(joint_names)
-        self.limits = Limits(config.expected_rate_hz, config.rate_tolerance)
+        self.limits = Limits(rate_hz=config.expected_rate_hz, rate_tolerance=config.rate_tolerance)
         self.samples: deque = deque()  # (wall s, robot_state_t), the last arm_window
         self.error_counts: deque = deque()  # (wall s, total ROBOT_STATE rejected so far)
         self.first_wall: float | None = None

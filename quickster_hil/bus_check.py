@@ -4,7 +4,7 @@
 
 Listens to ROBOT_STATE for --duration seconds (wall) and checks, naming every failure:
 received (some ROBOT_STATE arrived), decoded (every message decodes as robot_state_t), rate
-(within ±--rate-tolerance of --rate-hz, from arrival times), utime (strictly increasing), joint
+(within ±--rate-tolerance of --rate-hz on the robot's clock, utime; the arrival rate within ±50%), utime (strictly increasing), joint
 names (the model's, in its order), joint values (finite, in range), IMU orientation (finite unit
 quaternion), gyro (finite, in range), accelerometer (finite; at rest its mean |f| is g within
 --accel-tolerance), foot wrenches (6 finite values per foot). Exit code 0 if all pass, 1 if not.
@@ -41,7 +41,8 @@ class NoRobotState(TimeoutError):
 @dataclass(frozen=True)
 class Limits:
     rate_hz: float = 1000.0  # Hz, expected ROBOT_STATE rate
-    rate_tolerance: float = 0.1  # fraction of rate_hz
+    rate_tolerance: float = 0.1  # fraction of rate_hz, on the robot's clock (utime)
+    arrival_tolerance: float = 0.5  # fraction of rate_hz, of the arrival rate on our wall clock
     accel_tolerance: float = 1.0  # m/s^2, allowed | mean |f| − g | at rest
     quat_tolerance: float = 0.01  # allowed | |q| − 1 |
 
@@ -107,14 +108,24 @@ def _wrench_problem(m) -> str:
             or _bad_values(m.wrench_right_in_sole, "wrench_right_in_sole", validate.MAX_ABS_FORCE, 6))
 
 
-def rate_check(arrival_s: Sequence[float], limits: Limits) -> Check:
-    """Messages per second between the first and the last arrival [Hz] against the expected rate."""
+def rate_check(utimes_us: Sequence[int], arrival_s: Sequence[float], limits: Limits) -> Check:
+    """The robot's publishing rate against the expected one.
+
+    rate = (n − 1) / (utime_n − utime_1) [Hz], on the robot's own clock: our scheduling (a
+    stalled listener that then drains a burst) cannot move it, while a wrong configured rate, a
+    clock not in µs and lost messages all do. The arrival rate (n − 1) / (t_n − t_1) on our wall
+    clock must agree within `arrival_tolerance` (looser: it carries our jitter), so a robot
+    whose clock claims 1 kHz but whose messages come slower is refused too."""
     expected = f"expected {limits.rate_hz:g} Hz ± {limits.rate_tolerance:.0%}"
-    if len(arrival_s) < 2 or arrival_s[-1] <= arrival_s[0]:
-        return Check("rate", False, f"{len(arrival_s)} message(s): no rate ({expected})")
-    rate = (len(arrival_s) - 1) / (arrival_s[-1] - arrival_s[0])
-    ok = abs(rate / limits.rate_hz - 1.0) <= limits.rate_tolerance
-    return Check("rate", ok, f"{rate:.1f} Hz ({expected})")
+    utimes_us, arrival_s = list(utimes_us), list(arrival_s)
+    if len(utimes_us) < 2 or utimes_us[-1] <= utimes_us[0] or len(arrival_s) < 2 or arrival_s[-1] <= arrival_s[0]:
+        return Check("rate", False, f"{len(utimes_us)} message(s): no rate ({expected})")
+    rate = (len(utimes_us) - 1) / ((utimes_us[-1] - utimes_us[0]) * 1e-6)
+    arriving = (len(arrival_s) - 1) / (arrival_s[-1] - arrival_s[0])
+    ok = (abs(rate / limits.rate_hz - 1.0) <= limits.rate_tolerance
+          and abs(arriving / limits.rate_hz - 1.0) <= limits.arrival_tolerance)
+    return Check("rate", ok, f"{rate:.1f} Hz on the robot's clock, {arriving:.1f} Hz arriving ({expected}, "
+                             f"arriving ± {limits.arrival_tolerance:.0%})")
 
 
 def accel_check(msgs: Sequence, limits: Limits, at_rest: bool) -> Check:
@@ -144,7 +155,7 @@ def check_robot_states(msgs: Sequence, names: Sequence[str], limits: Limits = Li
         return [Check("received", False, "no (decodable) ROBOT_STATE")]
     checks = [Check("received", True, f"{len(msgs)} messages")]
     if arrival_s is not None:
-        checks.append(rate_check(arrival_s, limits))
+        checks.append(rate_check([m.utime for m in msgs], arrival_s, limits))
     checks += [
         utime_check(msgs),
         _per_message("joint names", msgs, _names_problem(names), f"{len(names)} joints as in the model"),
@@ -233,9 +244,9 @@ def main(args: argparse.Namespace) -> int:
         print(format_report([Check("received", False, str(exc))], header))
         return 1
     msgs, decoded = decode_all(payloads)
-    limits = Limits(args.rate_hz, args.rate_tolerance, args.accel_tolerance)
+    limits = Limits(rate_hz=args.rate_hz, rate_tolerance=args.rate_tolerance, accel_tolerance=args.accel_tolerance)
     checks = check_robot_states(msgs, robot.joint_names, limits, None)
     checks.insert(1, decoded)
-    checks.insert(2, rate_check(arrivals, limits))  # all arrivals: a bad message still arrived
+    checks.insert(2, rate_check([m.utime for m in msgs], arrivals, limits))  # all arrivals: a bad one still arrived
     print(format_report(checks, header))
     return 1 if failed(checks) else 0

@@ -1,3 +1,61 @@
+"""Test-session set-up shared by every test.
+
+Machine sharing under pytest-xdist: tests marked `exclusive` have the machine to themselves.
+Real time and message-loss checks measure this machine, not the test: a 1 kHz real-time stack
+or a 15 kHz message stream needs the CPU it would have on a robot's computer, which it does
+not get while the other xdist worker runs a lockstep stack flat out on the same 2 cores (and
+lcm-logger, whose LCM queue holds 30 messages and cannot be raised, then drops). Every test
+holds a shared lock on a file of this run for its whole protocol (module fixtures included:
+they are set up inside the first test that uses them); an exclusive test holds it exclusively.
+A turnstile lock gives waiting exclusive tests priority over new shared ones (no starvation).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
 import os
+import tempfile
+from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "exclusive: runs with no other test at the same time (real-time "
+                                       "and message-loss measurements)")
+
+
+def _lock_folder(config: pytest.Config) -> Path | None:
+    """The folder of this run's lock files, shared by its xdist workers; None without xdist."""
+    workerinput = getattr(config, "workerinput", None)
+    if workerinput is None:
+        return None
+    folder = Path(tempfile.gettempdir()) / f"quickster-hil-tests-{workerinput['testrunuid']}"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+@contextlib.contextmanager
+def _machine_share(folder: Path, exclusive: bool):
+    with open(folder / "turnstile", "a+") as turnstile, open(folder / "machine", "a+") as machine:
+        fcntl.flock(turnstile, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(machine, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        finally:
+            fcntl.flock(turnstile, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(machine, fcntl.LOCK_UN)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem):
+    folder = _lock_folder(item.config)
+    if folder is None:
+        return (yield)
+    with _machine_share(folder, exclusive=item.get_closest_marker("exclusive") is not None):
+        return (yield)

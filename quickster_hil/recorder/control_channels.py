@@ -101,6 +101,11 @@ def on_walking_command(ctx: Context, msg, utime: int) -> None:
     ctx.events.text(P.EVENT_COMMAND, utime, f"walking command: {what}")
 
 
+def on_controller_arm(ctx: Context, msg, utime: int) -> None:
+    action = {msg.ACTION_ARM: "arm", msg.ACTION_DISARM: "disarm"}.get(msg.action, f"action {msg.action}")
+    ctx.events.text(P.EVENT_SAFETY, utime, f"{action} request from {msg.requester or 'unnamed'}", WARN)
+
+
 def on_sim_disturbance(ctx: Context, msg, utime: int) -> None:
     if msg.kind == msg.KIND_TERRAIN:
         ctx.events.text(P.EVENT_DISTURBANCE, utime, f"terrain: floor height {msg.terrain_height:.3f} m", WARN)

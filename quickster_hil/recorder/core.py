@@ -8,7 +8,7 @@ same events give the same recording, live or rebuilt from an lcm-logger log.
 Time: a message is placed at its own `utime`, except that JOINT_COMMAND is placed at the
 `state_utime` it answers (its own utime is the controller's clock), WALKING_COMMAND and
 SIM_DISTURBANCE ("0 or a past utime means at once") no earlier than the bus time (the latest
-utime of the robot-clock channels below), and messages with utime <= 0 or that cannot be
+utime of the robot-clock channels below), CONTROLLER_ARM (stamped on its sender's clock) and messages with utime <= 0 or that cannot be
 decoded at the bus time.
 Receive times are kept in the per-channel statistics only (they differ between the recorder
 and lcm-logger, so logging them would make the live and rebuilt recordings differ).
@@ -38,7 +38,9 @@ HANDLERS: dict[str, Callable[[Context, object, int], None]] = {
     channels.WALKING_COMMAND: control_channels.on_walking_command,
     channels.SIM_DISTURBANCE: control_channels.on_sim_disturbance,
     channels.HEARTBEAT: control_channels.on_heartbeat,
+    channels.CONTROLLER_ARM: control_channels.on_controller_arm,
 }
+SENDER_CLOCK_CHANNELS = (channels.CONTROLLER_ARM,)  # utime on the sender's clock: placed at the bus time
 AT_ONCE_CHANNELS = (channels.WALKING_COMMAND, channels.SIM_DISTURBANCE)
 CLOCK_CHANNELS = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE,
                   channels.CONTROLLER_STATUS)  # utime on the robot's clock: these move the bus time
@@ -93,6 +95,8 @@ class Converter:
 
     def _message_time(self, channel: str, msg) -> int:
         utime = int(msg.state_utime if channel == channels.JOINT_COMMAND else msg.utime)
+        if channel in SENDER_CLOCK_CHANNELS:
+            return self.bus_utime
         if channel in AT_ONCE_CHANNELS:
             return max(utime, self.bus_utime)
         if utime <= 0:

@@ -18,7 +18,7 @@ from quickster_hil.recorder import paths as P
 from recorder.rrd_contents import rerun_cli, temporal_rows
 from runs import describe, run
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("standing_minute")]
 CONTRACT = [c for c in channels.ALL if c != channels.HEARTBEAT]
 
 
@@ -41,6 +41,7 @@ def standing_minute(tmp_path_factory):
     return run(tmp_path_factory.mktemp("minute"), "stand", "--duration", "60", recorder=True)
 
 
+@pytest.mark.exclusive  # the fixture's run: lcm-logger, our reference, drops when starved
 def test_recording_verifies_and_holds_every_message_of_the_log(standing_minute):
     r = standing_minute
     assert r.exit_code == 0 and not r.summary["fell"], describe(r)

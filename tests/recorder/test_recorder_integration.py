@@ -26,7 +26,9 @@ from quickster_hil.recorder.rebuild import rebuild
 from rrd_contents import blueprint_views, rerun_cli, scalars, static_entities, temporal_rows
 from synthetic_stream import PROCESSES, UNKNOWN_CHANNEL
 
-pytestmark = pytest.mark.integration
+# exclusive: 15 000 messages/s through lcm-logger and the recorder, measured without a second stack
+# on the other core; one xdist group: the module fixture runs once.
+pytestmark = [pytest.mark.integration, pytest.mark.exclusive, pytest.mark.xdist_group("recorder_live")]
 PUBLISHER = Path(__file__).resolve().parent / "synthetic_publisher.py"
 PROBE = "RECORDER_TEST_PROBE"
 SIM_SECONDS, SPEED, BAD, UNKNOWN = 60.0, 3.0, 10, 5

@@ -13,9 +13,9 @@ from quickster_hil.robot import load_robot
 ROBOT = load_robot().config
 
 
-def state(k: int, fault: str = "none"):
+def state(k: int, fault: str = "none", period_us: int = 1000):
     msg = at_rest(ROBOT.joint_names, ROBOT.nominal_posture, np.random.default_rng(k), fault)
-    msg.utime = 1000 * k
+    msg.utime = period_us * k
     return lcmtypes.robot_state_t.decode(msg.encode())
 
 
@@ -36,9 +36,13 @@ def test_a_robot_bus_needs_the_rate_over_the_window_and_no_rejections():
     assert a.window_full(0.6) and a.refusal(a.checks(0.6, "")) == ""
     slow = Arming(SafetyConfig(), ROBOT.joint_names)
     for k in range(150):
-        slow.add(state(k), k * 4e-3)  # 250 Hz
+        slow.add(state(k, period_us=4000), k * 4e-3)  # 250 Hz
     refusal = slow.refusal(slow.checks(0.6, ""))
-    assert refusal.startswith("rate: 25") and "expected 1000 Hz" in refusal
+    assert refusal.startswith("rate: 250.0 Hz on the robot's clock") and "expected 1000 Hz" in refusal
+    late = Arming(SafetyConfig(), ROBOT.joint_names)
+    for k in range(150):
+        late.add(state(k), k * 4e-3)  # stamped at 1 kHz, arriving at 250 Hz
+    assert "250.0 Hz arriving" in late.refusal(late.checks(0.6, ""))
     a.note_rejections(0.55, 3)  # three bad ROBOT_STATEs in the window
     assert a.refusal(a.checks(0.6, "MessageRejected: imu_accel is not finite")) == \
         "rejected: 3 ROBOT_STATE rejected in the last 0.5 s (MessageRejected: imu_accel is not finite)"

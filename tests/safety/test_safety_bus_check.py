@@ -54,10 +54,17 @@ def test_checks_pass_at_rest_and_name_each_fault():
     assert failed(check_robot_states(backwards, ROBOT.joint_names, Limits(), times)) == ["utime"]
 
 
-def test_rate_check_within_the_tolerance():
-    assert rate_check([k / 950.0 for k in range(100)], Limits(1000.0, 0.1)).passed
-    slow = rate_check([k / 850.0 for k in range(100)], Limits(1000.0, 0.1))
-    assert not slow.passed and slow.detail.startswith("850.0 Hz")
+def test_rate_check_uses_the_robot_clock_and_bounds_the_arrival_rate():
+    utimes_950 = [round(k * 1e6 / 950.0) for k in range(100)]
+    burst = [0.0] + [0.05 + k / 1200.0 for k in range(99)]  # a stalled listener draining: ~1070 Hz arriving
+    assert rate_check(utimes_950, [k / 950.0 for k in range(100)], Limits(1000.0, 0.1)).passed
+    assert rate_check(utimes_950, burst, Limits(1000.0, 0.1)).passed
+    slow = rate_check([round(k * 1e6 / 850.0) for k in range(100)], [k / 850.0 for k in range(100)], Limits(1000.0, 0.1))
+    assert not slow.passed and slow.detail.startswith("850.0 Hz on the robot's clock")
+    lying = rate_check([k * 1000 for k in range(100)], [k / 400.0 for k in range(100)], Limits(1000.0, 0.1))
+    assert not lying.passed and "400.0 Hz arriving" in lying.detail
+    lost = rate_check([k * 1000 for k in range(0, 200, 2)], [k / 500.0 for k in range(100)], Limits(1000.0, 0.1))
+    assert not lost.passed and lost.detail.startswith("500.0 Hz")
 
 
 def bus_check(url: str, *extra: str) -> subprocess.CompletedProcess:
@@ -95,7 +102,7 @@ def test_bus_check_passes_on_the_sims_bus(tmp_path):
     ("wrong_names", 1000, "joint names", "missing ['left_hip_yaw'"),
     ("zero_quat", 1000, "imu orientation", "norm 0.000"),
     ("nan_imu", 1000, "accelerometer", "imu_accel is not finite"),
-    ("none", 300, "rate", "(expected 1000 Hz ± 10%)"),
+    ("none", 300, "rate", "300.0 Hz on the robot's clock"),
 ])
 def test_bus_check_fails_naming_the_reason(tmp_path, fault, rate, check, detail):
     url = fresh_url()
