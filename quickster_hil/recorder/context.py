@@ -55,6 +55,7 @@ class Context:
     fall: FallDetector
     limbs: dict[str, str]
     latest: dict[str, Any] = field(default_factory=dict)  # channel -> latest good message
+    last_error_utime: int = -1  # us, the last tick whose estimate error was drawn
     support_side: int | None = None
     previous_touchdown_target: Any = None
     footsteps_planned: list = field(default_factory=list)  # desired touchdown at each landing

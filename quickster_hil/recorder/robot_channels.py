@@ -69,6 +69,7 @@ def on_sim_truth(ctx: Context, msg, utime: int) -> None:
     force = _norm(msg.disturbance_force_in_world)
     ctx.series.add("truth", TRUTH_PATHS, utime, (height, msg.com_position_in_world[2] - msg.terrain_height_offset,
                                                  float(msg.foot_contact[0]), float(msg.foot_contact[1]), force))
+    _estimate_error(ctx, msg, ctx.latest.get(channels.STATE_ESTIMATE), utime)
     if ctx.fall.update(height):
         ctx.events.text(P.EVENT_FALL, utime, f"fall: base {height:.2f} m above the floor "
                                              f"(< {ctx.fall.threshold:.2f} m)", ERROR)
@@ -94,7 +95,7 @@ def on_state_estimate(ctx: Context, msg, utime: int) -> None:
     if msg.num_innovations:
         labels = tuple(str(i) for i in range(msg.num_innovations))
         ctx.series.add_named(("innovation", labels), f"{P.ESTIMATOR}/innovation", labels, utime, msg.innovation)
-    _estimate_error(ctx, msg, utime)
+    _estimate_error(ctx, ctx.latest.get(channels.SIM_TRUTH), msg, utime)
     status = "valid" if msg.valid else f"invalid: {msg.status}"
     if ctx.events.state(P.STATE_ESTIMATOR, utime, status) is not None:
         ctx.events.text(P.EVENT_ESTIMATOR, utime, f"estimator {status}", INFO if msg.valid else WARN)
@@ -102,13 +103,15 @@ def on_state_estimate(ctx: Context, msg, utime: int) -> None:
         ctx.scene.log_robot("estimate", utime, msg.base_position_in_world, msg.base_quat_wxyz, msg.joint_name, msg.q)
 
 
-def _estimate_error(ctx: Context, msg, utime: int) -> None:
-    """|p_true - p_est| and |v_true - v_est| when SIM_TRUTH of the same tick was seen."""
-    truth = ctx.latest.get(channels.SIM_TRUTH)
-    if truth is None or truth.utime != msg.utime:
+def _estimate_error(ctx: Context, truth, estimate, utime: int) -> None:
+    """|p_true − p_est| [m] and |v_true − v_est| [m/s] of one tick, drawn once, when the second of
+    its SIM_TRUTH and STATE_ESTIMATE arrives: two processes publish them, so two listeners (the
+    recorder, lcm-logger) may see them in either order, and both orders give the same rows."""
+    if truth is None or estimate is None or truth.utime != estimate.utime or utime <= ctx.last_error_utime:
         return
-    dp = [a - b for a, b in zip(truth.base_position_in_world, msg.base_position_in_world)]
-    dv = [a - b for a, b in zip(truth.base_velocity_in_world, msg.base_velocity_in_world)]
+    ctx.last_error_utime = utime
+    dp = [a - b for a, b in zip(truth.base_position_in_world, estimate.base_position_in_world)]
+    dv = [a - b for a, b in zip(truth.base_velocity_in_world, estimate.base_velocity_in_world)]
     ctx.series.add("estimate_error", ESTIMATE_ERROR_PATHS, utime, (_norm(dp), _norm(dv)))
 
 

@@ -206,3 +206,32 @@ def test_blueprint_shows_robot_and_speed_tracking(recording):
     assert {f"{P.VELOCITY}/{a}" for a in P.VELOCITY_AXES} <= origins
     assert {"TextLog", "StateTimeline", "TextDocument"} <= {cls for cls, _, _ in views}
     assert len(views) >= 20
+
+
+
+def _estimate_error(tmp_path, swap: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The estimate-error plot of a short synthetic run whose SIM_TRUTH and STATE_ESTIMATE of
+    each tick are fed in publishing order, or swapped (two publishers: either order happens)."""
+    run = SyntheticRun(duration_s=0.3, walk_start_s=0.1, push_at_s=0.2, fall_at_s=10.0)
+    out = tmp_path / f"swap_{swap}.rrd"
+    rec = open_recording(out)
+    converter = Converter(rec)
+    for k in range(run.num_ticks):
+        tick = run.messages(k)
+        names = [ch for ch, _ in tick]
+        i, j = names.index(channels.SIM_TRUTH), names.index(channels.STATE_ESTIMATE)
+        if swap:
+            tick[i], tick[j] = tick[j], tick[i]
+        for channel, msg in tick:
+            converter.feed(channel, msg.encode(), receive_time=0.0)
+    converter.close()
+    close_recording(rec)
+    return scalars(out, f"{P.ESTIMATOR}/error/velocity")
+
+
+def test_the_estimate_error_does_not_depend_on_the_arrival_order(tmp_path):
+    t_in_order, e_in_order = _estimate_error(tmp_path, swap=False)
+    t_swapped, e_swapped = _estimate_error(tmp_path, swap=True)
+    assert len(t_in_order) == round(0.3 / 1e-3)  # every tick once, whichever message came second
+    np.testing.assert_array_equal(t_in_order, t_swapped)
+    np.testing.assert_array_equal(e_in_order, e_swapped)
