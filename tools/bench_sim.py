@@ -32,7 +32,7 @@ from quickster_hil.robot import load_robot  # noqa: E402
 from sim_server.config import SimConfig  # noqa: E402
 from sim_server.mujoco_backend import MujocoBackend  # noqa: E402
 
-RESPONDER = ROOT / "tests" / "sim_server" / "pd_responder_compat.py"
+RESPONDER = ROOT / "tests" / "helpers" / "pd_responder.py"
 
 
 def pd_hold(backend: MujocoBackend) -> JointCommandArrays:
@@ -90,6 +90,8 @@ def bench_lockstep(sim_seconds: float) -> tuple[float, str]:
             proc.terminate()
             proc.wait(5)
     stepped = [a for a in arrivals if a[1] > 0]
+    if len(stepped) < 2:
+        raise SystemExit(f"bench_sim: the sim never stepped against {RESPONDER} ({summary})")
     (t0, u0), (t1, u1) = stepped[0], stepped[-1]
     return (u1 - u0) / 1000 / (t1 - t0), summary
 

@@ -49,10 +49,13 @@ def top_speed(args) -> None:
     speeds = [float(v) for v in args.speeds.split(",")]
     with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
         jobs = {v: pool.submit(run_walk, Path(tmp) / f"v{v}", v, args.duration) for v in speeds}
-        print(f"{'commanded m/s':>14} {'achieved m/s':>13} {'fell':>6} {'steps':>6}")
+        print(f"{'commanded m/s':>14} {'achieved m/s':>13} {'fell at s':>10} {'steps':>6}")
         for v, job in jobs.items():
             s = job.result()
-            print(f"{v:14.2f} {s['achieved']['vx']:13.3f} {str(s['fell']):>6} {s['steps']:>6}")
+            achieved = s["achieved"]["vx"]  # None if it fell before the steady window
+            achieved_text = "-" if achieved is None else f"{achieved:.3f}"
+            fell_text = f"{s['fall_time_s']:.1f}" if s["fell"] else "-"
+            print(f"{v:14.2f} {achieved_text:>13} {fell_text:>10} {s['steps'] or 0:>6}")
 
 
 def height_accel(args) -> None:
