@@ -142,6 +142,7 @@ class Session:
                 self._check_liveness()
             return "completed" if m.fall_time_s is None else "fell"
         finally:
+            self.bus.drain()  # what was sent before the end (or the Ctrl-C) belongs to the run
             m.freeze()
             if progress:
                 progress.finish()
