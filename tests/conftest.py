@@ -4,7 +4,7 @@ Machine sharing under pytest-xdist: tests marked `exclusive` have the machine to
 Real time and message-loss checks measure this machine, not the test: a 1 kHz real-time stack
 or a 15 kHz message stream needs the CPU it would have on a robot's computer, which it does
 not get while the other xdist worker runs a lockstep stack flat out on the same 2 cores (and
-lcm-logger, whose LCM queue holds 30 messages and cannot be raised, then drops). Every test
+lcm-logger, which has no option to raise LCM's default 30-message queue, then drops). Every test
 holds a shared lock on a file of this run for its whole protocol (module fixtures included:
 they are set up inside the first test that uses them); an exclusive test holds it exclusively.
 A turnstile lock gives waiting exclusive tests priority over new shared ones (no starvation).
