@@ -4,10 +4,10 @@
 
 Listens to ROBOT_STATE for --duration seconds (wall) and checks, naming every failure:
 received (some ROBOT_STATE arrived), decoded (every message decodes as robot_state_t), rate
-(within ±--rate-tolerance of --rate-hz on the robot's clock, utime; the arrival rate within ±50%), utime (strictly increasing), joint
-names (the model's, in its order), joint values (finite, in range), IMU orientation (finite unit
-quaternion), gyro (finite, in range), accelerometer (finite; at rest its mean |f| is g within
---accel-tolerance), foot wrenches (6 finite values per foot). Exit code 0 if all pass, 1 if not.
+(within ±--rate-tolerance of --rate-hz on the robot's clock, utime; the arrival rate within
+±50 %), utime (strictly increasing), joint names (the model's, in its order), joint values
+(finite, in range), IMU orientation (finite unit quaternion), gyro (finite, in range),
+accelerometer (finite; at rest its mean |f| is g within --accel-tolerance), foot wrenches (6 finite values per foot). Exit code 0 if all pass, 1 if not.
 
 The same checks (`check_robot_states`) gate the controller's arming (controller/node.py).
 Run it with the robot at rest (hanging or standing in its driver's damping): the accelerometer
@@ -118,10 +118,12 @@ def rate_check(utimes_us: Sequence[int], arrival_s: Sequence[float], limits: Lim
     whose clock claims 1 kHz but whose messages come slower is refused too."""
     expected = f"expected {limits.rate_hz:g} Hz ± {limits.rate_tolerance:.0%}"
     utimes_us, arrival_s = list(utimes_us), list(arrival_s)
-    if len(utimes_us) < 2 or utimes_us[-1] <= utimes_us[0] or len(arrival_s) < 2 or arrival_s[-1] <= arrival_s[0]:
+    spans = (utimes_us[-1] - utimes_us[0] if len(utimes_us) > 1 else 0,
+             arrival_s[-1] - arrival_s[0] if len(arrival_s) > 1 else 0.0)
+    if min(spans) <= 0:
         return Check("rate", False, f"{len(utimes_us)} message(s): no rate ({expected})")
-    rate = (len(utimes_us) - 1) / ((utimes_us[-1] - utimes_us[0]) * 1e-6)
-    arriving = (len(arrival_s) - 1) / (arrival_s[-1] - arrival_s[0])
+    rate = (len(utimes_us) - 1) / (spans[0] * 1e-6)
+    arriving = (len(arrival_s) - 1) / spans[1]
     ok = (abs(rate / limits.rate_hz - 1.0) <= limits.rate_tolerance
           and abs(arriving / limits.rate_hz - 1.0) <= limits.arrival_tolerance)
     return Check("rate", ok, f"{rate:.1f} Hz on the robot's clock, {arriving:.1f} Hz arriving ({expected}, "

@@ -8,8 +8,8 @@ same events give the same recording, live or rebuilt from an lcm-logger log.
 Time: a message is placed at its own `utime`, except that JOINT_COMMAND is placed at the
 `state_utime` it answers (its own utime is the controller's clock), WALKING_COMMAND and
 SIM_DISTURBANCE ("0 or a past utime means at once") no earlier than the bus time (the latest
-utime of the robot-clock channels below), CONTROLLER_ARM (stamped on its sender's clock) and messages with utime <= 0 or that cannot be
-decoded at the bus time.
+utime of the robot-clock channels below), and CONTROLLER_ARM (stamped on its sender's clock),
+messages with utime <= 0 and those that cannot be decoded at the bus time.
 Receive times are kept in the per-channel statistics only (they differ between the recorder
 and lcm-logger, so logging them would make the live and rebuilt recordings differ).
 """
