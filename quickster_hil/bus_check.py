@@ -7,7 +7,8 @@ received (some ROBOT_STATE arrived), decoded (every message decodes as robot_sta
 (within ±--rate-tolerance of --rate-hz on the robot's clock, utime; the arrival rate within
 ±50 %), utime (strictly increasing), joint names (the model's, in its order), joint values
 (finite, in range), IMU orientation (finite unit quaternion), gyro (finite, in range),
-accelerometer (finite; at rest its mean |f| is g within --accel-tolerance), foot wrenches (6 finite values per foot). Exit code 0 if all pass, 1 if not.
+accelerometer (finite; at rest its mean |f| is g within --accel-tolerance), foot wrenches
+(6 finite values per foot). Exit code 0 if all pass, 1 if not.
 
 The same checks (`check_robot_states`) gate the controller's arming (controller/node.py).
 Run it with the robot at rest (hanging or standing in its driver's damping): the accelerometer
