@@ -31,7 +31,7 @@ class Watcher:
 
     def __init__(self, url: str, keep: tuple[str, ...] = ()):
         self.lc = lcm.LCM(with_receive_buffer(url))
-        self.sim_utime, self.pids = -1, {}
+        self.sim_utime, self.pids, self.heartbeats = -1, {}, {}
         self.kept: dict[str, list] = {ch: [] for ch in keep}
         for ch in {channels.SIM_TRUTH, channels.HEARTBEAT, *keep}:
             self.lc.subscribe(ch, self._on).set_queue_capacity(QUEUE_CAPACITY)
@@ -42,6 +42,7 @@ class Watcher:
         elif channel == channels.HEARTBEAT:
             hb = lcmtypes.heartbeat_t.decode(data)
             self.pids[hb.process] = hb.pid
+            self.heartbeats[hb.process] = self.heartbeats.get(hb.process, 0) + 1
         if channel in self.kept:
             self.kept[channel].append(channels.TYPES[channel].decode(data))
 

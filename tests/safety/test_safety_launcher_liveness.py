@@ -34,8 +34,12 @@ def test_a_stopped_process_is_reported_silent_within_half_a_second_and_back_when
         os.kill(pid, signal.SIGSTOP)
         stopped_at = time.monotonic()
         time.sleep(1.0)
+        while watch.lc.handle_timeout(0):  # what was sent before the stop
+            pass
+        before = watch.heartbeats["estimator"]
         os.kill(pid, signal.SIGCONT)
-        time.sleep(0.5)
+        watch.until(lambda: watch.heartbeats["estimator"] > before, 10.0, "the estimator's heartbeat again")
+        time.sleep(0.5)  # the launcher saw the same heartbeat; let it report the return
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
     finally:
