@@ -95,9 +95,9 @@ class Quickster:
         phase = self._phase(state, request, dt)
         refs = self._references(phase, request, dt)
         mark("references")
-        problem = self.wbc.build(self.terms, refs)
-        mark("qp_build")
         try:
+            problem = self.wbc.build(self.terms, refs)
+            mark("qp_build")
             out = self.wbc.solve(self.terms, problem)
         except QPFailed as exc:
             return self._qp_failed(status, str(exc))
@@ -112,7 +112,7 @@ class Quickster:
         mode_before = self.gait.mode
         walking = mode_before is Mode.WALK
         self.v_command = self.limiter.update(request.v if (walking and request.walk) else np.zeros(3), dt)
-        speed_is_zero = bool(np.all(np.abs(self.v_command) < 0.05))
+        speed_is_zero = bool((np.abs(self.v_command) < 0.05).all())
         phase = self.gait.update(state.t, request.walk, speed_is_zero, _first_stance(request.v),
                                  state.foot_contact, float(self.v_command[0]))
         if phase.mode is Mode.START and mode_before is Mode.STAND:

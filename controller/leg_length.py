@@ -31,6 +31,15 @@ class Phase(str, Enum):
 @dataclass(frozen=True)
 class LegLengthConfig:
     l_max_fraction: float = 0.985  # l_max / fully straight length (keeps the knee off singularity)
+    # Faster walking takes longer steps, over which a straight stance leg vaults the CoM through
+    # a higher arc: it falls faster at touchdown and loses more speed in the collision (at
+    # 1.3 m/s with l_max 0.985: 0.4 to 1 m/s downward at touchdown, and a fall within 12 s).
+    # l_max therefore shortens linearly from l_max_fraction at fast_l_max_speeds[0] to
+    # fast_l_max_fraction at fast_l_max_speeds[1] (|vx| commanded, m/s), fixed per stance at
+    # touchdown; slower walking is unchanged. Measured (30 s runs, 7 start phases): 1.4 m/s
+    # walks with 0.92 in all, with 0.90 or 0.94 it falls; 1.5 m/s falls with any.
+    fast_l_max_fraction: float = 0.92
+    fast_l_max_speeds: tuple[float, float] = (1.0, 1.3)
     # l̈_str, m/s²: constant within a stance, as in the paper. With reach_l_max it is chosen when
     # STRAIGHTEN starts as max(straighten_accel, 2 (l_max − l)/τ²), τ the time left before
     # COLLAPSE, capped at max_straighten_accel: the leg then reaches l_max every step, so a
@@ -49,6 +58,10 @@ class LegLengthConfig:
 
     def __post_init__(self) -> None:
         check(0.5 < self.l_max_fraction < 1.0, "leg_length.l_max_fraction", "must be in (0.5, 1)")
+        check(0.5 < self.fast_l_max_fraction <= self.l_max_fraction, "leg_length.fast_l_max_fraction",
+              "must be in (0.5, l_max_fraction]")
+        check(0.0 <= self.fast_l_max_speeds[0] < self.fast_l_max_speeds[1], "leg_length.fast_l_max_speeds",
+              "must be two increasing speeds >= 0")
         check(0.0 < self.beta <= 1.0, "leg_length.beta", "must be in (0, 1]")
         check(self.straighten_accel > 0 and self.collapse_accel >= 0, "leg_length.*_accel",
               "must be positive")
@@ -100,15 +113,23 @@ class LegLengthController:
     """The HOLD → STRAIGHTEN → COLLAPSE machine of one stance phase (pure, no clock)."""
 
     def __init__(self, config: LegLengthConfig, full_length: float):
-        self.config = config
+        self.config, self.full_length = config, full_length
         self.l_max = config.l_max_fraction * full_length
         self.phase = Phase.HOLD
         self.l0 = self.l_max
         self.l_ddot_str = config.straighten_accel
 
-    def touchdown(self, l_at_touchdown: float) -> None:
-        """Start a stance phase: HOLD at the touchdown length l₀."""
+    def l_max_for(self, vx: float) -> float:
+        """l_max of a stance at commanded forward speed |vx| [m] (see LegLengthConfig)."""
+        c = self.config
+        (v_lo, v_hi) = c.fast_l_max_speeds
+        s = min(max((abs(vx) - v_lo) / (v_hi - v_lo), 0.0), 1.0)
+        return (c.l_max_fraction + s * (c.fast_l_max_fraction - c.l_max_fraction)) * self.full_length
+
+    def touchdown(self, l_at_touchdown: float, vx: float = 0.0) -> None:
+        """Start a stance phase: HOLD at the touchdown length l₀, l_max set for the speed |vx|."""
         self.phase = Phase.HOLD
+        self.l_max = self.l_max_for(vx)
         self.l0 = min(l_at_touchdown, self.l_max)
 
     def update(self, t_stance: float, T_stance: float, x_com_to_foot: float,

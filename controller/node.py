@@ -25,7 +25,8 @@ from controller.config import ControllerConfig
 from controller.core import Quickster, WalkingRequest
 from controller.safety import Action, SafetyMachine, SafetyState, fall_reason
 from controller.state import from_message
-from quickster_hil import channels, validate
+from controller.status import ControllerStatus
+from quickster_hil import channels, validate, wire
 from quickster_hil.bus import Bus, Heartbeat
 from quickster_hil.model import RobotModel
 
@@ -77,7 +78,10 @@ class ControllerNode:
         self.robot_state = None  # latest ROBOT_STATE
         self.unanswered_since: float | None = None  # s wall, first ROBOT_STATE since the last answer
         self.answered_utime: int | None = None  # latest ROBOT_STATE answered in a safe mode
-        self.acted_utime, self.last_command = -1, None
+        self.acted_utime = -1
+        self.last_command: bytes | None = None  # the JOINT_COMMAND of acted_utime, encoded
+        self.command_encoder = wire.JointCommandEncoder(robot.joint_names)
+        self.status_encoder = messages.StatusEncoder()
         self.q_hold: np.ndarray | None = None
         self.arm_requests: list = []
         self.arm_result = ""  # outcome of the last ARM/DISARM request, for the next heartbeat
@@ -87,11 +91,13 @@ class ControllerNode:
 
     def _subscribe(self, state_source: str) -> None:
         names, bus = self.robot.joint_names, self.bus
+        truth = {"validate": validate.make_sim_truth(names), "decode": wire.SimTruthDecoder(names).decode}
         if state_source == "estimate":
-            bus.subscribe(channels.STATE_ESTIMATE, self.on_state, validate.make_state_estimate(names))
-            bus.subscribe(channels.SIM_TRUTH, self.on_sim_truth, validate.make_sim_truth(names))
+            bus.subscribe(channels.STATE_ESTIMATE, self.on_state, validate.make_state_estimate(names),
+                          decode=wire.StateEstimateDecoder(names).decode)
+            bus.subscribe(channels.SIM_TRUTH, self.on_sim_truth, **truth)
         else:
-            bus.subscribe(channels.SIM_TRUTH, self.on_truth_state, validate.make_sim_truth(names))
+            bus.subscribe(channels.SIM_TRUTH, self.on_truth_state, **truth)
         bus.subscribe(channels.ROBOT_STATE, self.on_robot_state, validate.make_robot_state(names))
         bus.subscribe(channels.WALKING_COMMAND, self.on_walking_command, validate.walking_command)
         bus.subscribe(messages.CONTROLLER_ARM, self.arm_requests.append, messages.validate_arm_request,
@@ -111,7 +117,7 @@ class ControllerNode:
                 self.pending = msg
         elif msg.utime == self.acted_utime and self.last_command is not None \
                 and self.safety.state is SafetyState.ARMED:
-            self.bus.publish(channels.JOINT_COMMAND, self.last_command)  # a repeated state (start-up)
+            self.bus.publish_bytes(channels.JOINT_COMMAND, self.last_command)  # a repeated state (start-up)
 
     def on_sim_truth(self, _msg) -> None:
         self.arming.sim_seen = True
@@ -164,10 +170,10 @@ class ControllerNode:
         t_arrival = self.bus.stats[self.channel].last_arrival_perf
         state = from_message(msg, self.state_source)
         out = self.core.step(state, self.commands.current(state.utime))
-        command = messages.joint_command(out, self.robot.joint_names, msg.utime, msg.utime)
+        command = messages.joint_command(self.command_encoder, out, msg.utime, msg.utime)
         tick_ms = (time.perf_counter() - t_arrival) * 1e3
-        self.bus.publish(channels.JOINT_COMMAND, command)
-        self.bus.publish(channels.CONTROLLER_STATUS, messages.controller_status(out.status, tick_ms, self.bus.stats))
+        self.bus.publish_bytes(channels.JOINT_COMMAND, command)
+        self._publish_status(out.status, tick_ms)
         self.acted_utime, self.last_command = int(msg.utime), command
 
     def _answer_robot_state(self, action: Action) -> None:
@@ -175,18 +181,17 @@ class ControllerNode:
         if rs is None or rs.utime == self.answered_utime:
             return
         t0 = time.perf_counter()
-        names = self.robot.joint_names
+        encoder = self.command_encoder
         if action is Action.HOLD:
             if self.q_hold is None:
                 self.q_hold = np.array(rs.q, dtype=float)
-            command = messages.hold_command(names, self.q_hold, self.hold_kp, self.hold_kd, rs.utime, rs.utime)
+            command = messages.hold_command(encoder, self.q_hold, self.hold_kp, self.hold_kd, rs.utime, rs.utime)
         else:
-            command = messages.damping_command(names, self.config.fallback.damping_kd, rs.utime, rs.utime)
-        self.bus.publish(channels.JOINT_COMMAND, command)
+            command = messages.damping_command(encoder, self.config.fallback.damping_kd, rs.utime, rs.utime)
+        self.bus.publish_bytes(channels.JOINT_COMMAND, command)
         status = messages.safe_mode_status(rs.utime, self.safe_ticks, self.state_source,
                                            self.safety.state.value, self.safety.reason)
-        tick_ms = (time.perf_counter() - t0) * 1e3
-        self.bus.publish(channels.CONTROLLER_STATUS, messages.controller_status(status, tick_ms, self.bus.stats))
+        self._publish_status(status, (time.perf_counter() - t0) * 1e3)
         self.answered_utime, self.safe_ticks = rs.utime, self.safe_ticks + 1
         self.unanswered_since = None
 
@@ -271,8 +276,12 @@ class ControllerNode:
 
     def publish_damping(self) -> None:
         utime = self.heartbeat_utime()
-        self.bus.publish(channels.JOINT_COMMAND, messages.damping_command(
-            self.robot.joint_names, self.config.fallback.damping_kd, utime, utime))
+        self.bus.publish_bytes(channels.JOINT_COMMAND, messages.damping_command(
+            self.command_encoder, self.config.fallback.damping_kd, utime, utime))
+
+    def _publish_status(self, status: ControllerStatus, tick_ms: float) -> None:
+        data = self.status_encoder.encode(status, tick_ms, self.bus.stats)
+        self.bus.publish_bytes(channels.CONTROLLER_STATUS, data)
 
     def shutdown(self) -> None:
         """Damping for a few cycles (answering the latest ROBOT_STATE), then a final heartbeat."""

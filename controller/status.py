@@ -73,8 +73,8 @@ def fill_status(status: ControllerStatus, core, phase: GaitPhase, out) -> None:
     status.leg_length_phase = walk.leg_length_phase if phase.mode is Mode.WALK else "none"
     status.leg_length, status.leg_length_accel = walk.leg_length, walk.leg_length_accel
     status.cop_desired = walk.cop_desired
-    p_corners, _ = core.wbc.corner_jacobians(core.terms)
-    status.cop_measured = forces_cop(p_corners, out.forces)
+    p_corners, _ = core.wbc.corner_jacobians(core.terms, out.contacts)
+    status.cop_measured = forces_cop(p_corners, out.forces[core.wbc.corner_rows[out.contacts]])
     status.com, status.v_com = core.terms.com.copy(), core.terms.v_com.copy()
     status.velocity_command = core.v_command.copy()
     status.qp_status = int(out.solution.status)

@@ -7,7 +7,8 @@ touchdown this compares what the last stride (two steps, so the lateral sway can
 achieved — the CoM's mean velocity and the mean lateral foot spacing, in the heading frame —
 with what was commanded, and adapts what is fed to the offsets:
 
-    v_eff = g ∘ v_cmd,   g_i ← g_i + K_v e_i / |v_cmd,i|   (learned only where |v_cmd,i| ≥ v_min)
+    v_eff = g ∘ v_cmd,   g_i ← g_i + K_v e_i / |v_cmd,i|   (learned only where |v_cmd,i| ≥ v_min;
+                                                   K_v smaller when walking fast)
     μ_eff = μ + I_μ,     I_μ ← I_μ + K_μ (μ − μ_stride)
 
 with e = v_cmd − v_stride. g is a property of the robot and its gait, so it is kept from one
@@ -29,6 +30,11 @@ from quickster_hil.rotations import rotation_z
 @dataclass(frozen=True)
 class StepCorrectionConfig:
     speed_gain: float = 0.25  # K_v, per step (on the relative speed error)
+    # Fast walking's stride speed varies from stride to stride, and g would swing with it (at
+    # 1.4 m/s with K_v = 0.25, 3 of 7 runs fell): K_v falls linearly to fast_speed_gain between
+    # these forward speeds (|vx| commanded, m/s).
+    fast_speed_gain: float = 0.1
+    fast_speeds: tuple[float, float] = (1.0, 1.3)
     width_gain: float = 0.25  # K_μ, per step
     min_speed: float = 0.1  # m/s, the speed ratio of an axis is learned only above this
     ratio_bounds: tuple[float, float] = (0.5, 2.0)  # limits of g
@@ -40,6 +46,9 @@ class StepCorrectionConfig:
 
     def __post_init__(self) -> None:
         check(0.0 <= self.speed_gain <= 1.0, "step_correction.speed_gain", "must be in [0, 1]")
+        check(0.0 <= self.fast_speed_gain <= 1.0, "step_correction.fast_speed_gain", "must be in [0, 1]")
+        check(0.0 <= self.fast_speeds[0] < self.fast_speeds[1], "step_correction.fast_speeds",
+              "must be two increasing speeds >= 0")
         check(0.0 <= self.width_gain <= 1.0, "step_correction.width_gain", "must be in [0, 1]")
         lo, hi = self.ratio_bounds
         check(0.0 < lo <= 1.0 <= hi, "step_correction.ratio_bounds", "must bracket 1")
@@ -95,13 +104,21 @@ class StepCorrection:
         e_mu = min(max(mu - mu_stride, -c.max_width_error), c.max_width_error)
         self.I_mu = min(max(self.I_mu + c.width_gain * e_mu, -c.max_width_correction), c.max_width_correction)
 
+    def speed_gain_for(self, vx: float) -> float:
+        """K_v at commanded forward speed |vx| (see StepCorrectionConfig)."""
+        c = self.config
+        (v_lo, v_hi) = c.fast_speeds
+        s = min(max((abs(vx) - v_lo) / (v_hi - v_lo), 0.0), 1.0)
+        return c.speed_gain + s * (c.fast_speed_gain - c.speed_gain)
+
     def _learn_ratio(self, v_cmd: np.ndarray) -> None:
         c = self.config
+        K_v = self.speed_gain_for(v_cmd[0])
         for i in range(2):
             if abs(v_cmd[i]) >= c.min_speed:
                 relative = (v_cmd[i] - self.v_stride[i]) / abs(v_cmd[i]) * np.sign(v_cmd[i])
                 relative = min(max(relative, -c.max_relative_error), c.max_relative_error)
-                self.ratio[i] = min(max(self.ratio[i] + c.speed_gain * relative, c.ratio_bounds[0]),
+                self.ratio[i] = min(max(self.ratio[i] + K_v * relative, c.ratio_bounds[0]),
                                     c.ratio_bounds[1])
 
     @staticmethod

@@ -81,7 +81,7 @@ class Walker:
             width = self.feasible_width(step_width, max(abs(v_cmd[1]), abs(self.correction.v_stride[1])))
             self.correction.on_touchdown(t, terms.com, f.p_in_world, yaw_of(old.R), v_cmd, width)
         self.hold[stance] = flat_pose(f.p_in_world, f.R_world_frame)
-        self.leg_length.touchdown(self.legs.kinematics(terms, stance).l)
+        self.leg_length.touchdown(self.legs.kinematics(terms, stance).l, float(v_cmd[0]))
         self.swing = None
 
     def on_lift_off(self, terms: RigidBodyTerms, swing: str, swing_duration: float) -> None:

@@ -79,15 +79,19 @@ class Bus:
                 raise OSError(f"LCM could not open {url}: {exc}") from exc
 
     def subscribe(self, channel: str, handler: Callable[[Any], None],
-                  validate: Callable[[Any], None] | None = None, msg_type=None):
-        """Call handler(msg) for each good message on `channel` (type from channels.TYPES)."""
-        msg_type = msg_type or channels.TYPES[channel]
+                  validate: Callable[[Any], None] | None = None, msg_type=None,
+                  decode: Callable[[bytes], Any] | None = None):
+        """Call handler(msg) for each good message on `channel` (type from channels.TYPES).
+
+        `decode` replaces `msg_type.decode` (e.g. a faster decoder from quickster_hil.wire); like
+        it, it must raise on malformed data."""
+        decode = decode or (msg_type or channels.TYPES[channel]).decode
         stats = self.stats.setdefault(channel, ChannelStats())
 
         def on_message(_channel: str, data: bytes) -> None:
             stats.last_arrival_perf = time.perf_counter()
             try:
-                msg = msg_type.decode(data)
+                msg = decode(data)
                 if validate is not None:
                     validate(msg)
             except Exception as exc:  # noqa: BLE001 - any decode failure is a bad message
@@ -107,6 +111,10 @@ class Bus:
 
     def publish(self, channel: str, msg) -> None:
         self.lc.publish(channel, msg.encode())
+
+    def publish_bytes(self, channel: str, data: bytes) -> None:
+        """Publish a message already encoded (e.g. by an encoder of quickster_hil.wire)."""
+        self.lc.publish(channel, data)
 
     def handle(self, timeout_s: float) -> bool:
         """Handle at most one message, waiting up to timeout_s. True if one was handled."""

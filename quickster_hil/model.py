@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from quickster_hil.robot import SIDES, RobotFiles, load_robot
-from quickster_hil.rotations import quat_wxyz_to_matrix, quat_wxyz_to_xyzw
+from quickster_hil.rotations import world_vector_in_body
 
 
 @dataclass(frozen=True)
@@ -91,14 +91,15 @@ def load_model(model_path: str | Path | None = None) -> RobotModel:
 
 
 def configuration(p_base_in_world, quat_wxyz, q_joints) -> np.ndarray:
-    """Pinocchio q from a base pose and joint angles."""
-    return np.concatenate([p_base_in_world, quat_wxyz_to_xyzw(quat_wxyz), q_joints])
+    """Pinocchio q from a base pose and joint angles (the quaternion reordered to xyzw)."""
+    w, x, y, z = quat_wxyz
+    return np.array((*p_base_in_world, x, y, z, w, *q_joints), dtype=float)
 
 
 def velocity(quat_wxyz, v_base_in_world, omega_base_in_base, qd_joints) -> np.ndarray:
     """Pinocchio v: the base linear velocity is rotated into the base frame."""
-    R_world_base = quat_wxyz_to_matrix(quat_wxyz)
-    return np.concatenate([R_world_base.T @ np.asarray(v_base_in_world), omega_base_in_base, qd_joints])
+    v_base_in_base = world_vector_in_body(quat_wxyz, v_base_in_world)
+    return np.array((*v_base_in_base, *omega_base_in_base, *qd_joints), dtype=float)
 
 
 def neutral_standing(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:

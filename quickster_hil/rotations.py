@@ -2,17 +2,35 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 def quat_wxyz_to_matrix(quat_wxyz) -> np.ndarray:
     """R_world_body from a unit quaternion [w, x, y, z] (normalised here)."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(_matrix_entries(*_normalised(quat_wxyz))).reshape(3, 3)
+
+
+def world_vector_in_body(quat_wxyz, v_in_world) -> tuple[float, float, float]:
+    """R_world_bodyᵀ v_in_world: a world-frame vector in body coordinates, in plain floats (fast
+    for one vector; the quaternion [w, x, y, z] is normalised here)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _matrix_entries(*_normalised(quat_wxyz))
+    vx, vy, vz = v_in_world
+    return (r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz, r02 * vx + r12 * vy + r22 * vz)
+
+
+def _normalised(quat_wxyz) -> list[float]:
+    """quat_wxyz / |quat_wxyz| as plain floats (|q| as np.linalg.norm computes it: sqrt(q·q))."""
+    q = np.asarray(quat_wxyz, dtype=float)
+    return (q / math.sqrt(q.dot(q))).tolist()
+
+
+def _matrix_entries(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
+    """The rotation matrix of the unit quaternion [w, x, y, z], row by row."""
+    return (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
 
 
 def matrix_to_quat_wxyz(R: np.ndarray) -> np.ndarray:

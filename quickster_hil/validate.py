@@ -45,36 +45,24 @@ def flat(rows) -> list[float]:
 
 
 class NumericFields:
-    """Finiteness and |x| <= limit for several numeric fields in one numpy pass.
+    """Finiteness and |x| <= limit for several numeric fields, with the builtins sum, min and max.
 
-    Fields named in `nested` are 2-D arrays (flattened). When the fast check fails, the
-    per-field check runs to raise a MessageRejected that names the field.
+    Fields named in `nested` are 2-D arrays (flattened). A finite sum means that no value is NaN
+    or ±inf, so min and max then bound them all. A field that fails this quick test (or whose sum
+    overflows) goes to `finite`, which decides exactly and raises a MessageRejected naming it; the
+    fields are checked in order, so the reason names the first bad one.
     """
 
     def __init__(self, fields: Sequence[tuple[str, float]], nested: Sequence[str] = ()):
         self.fields, self.nested = tuple(fields), frozenset(nested)
-        self._limits: dict[tuple[int, ...], np.ndarray] = {}
-
-    def _values(self, msg, name: str):
-        value = getattr(msg, name)
-        return flat(value) if name in self.nested else value
 
     def check(self, msg) -> None:
-        values: list[float] = []
-        lengths = []
-        for name, _ in self.fields:
-            v = self._values(msg, name)
-            values.extend(v)
-            lengths.append(len(v))
-        key = tuple(lengths)
-        limits = self._limits.get(key)
-        if limits is None:
-            limits = np.repeat([lim for _, lim in self.fields], lengths)
-            self._limits[key] = limits
-        a = np.array(values, dtype=float)
-        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= limits)):
-            for name, limit in self.fields:
-                finite(self._values(msg, name), name, limit)
+        for name, limit in self.fields:
+            values = getattr(msg, name)
+            if name in self.nested:
+                values = flat(values)
+            if len(values) and not (math.isfinite(sum(values)) and -limit <= min(values) and max(values) <= limit):
+                finite(values, name, limit)
 
 
 def joint_arrays(msg, names: tuple[str, ...], fields: Sequence[str]) -> None:
@@ -91,11 +79,12 @@ def joint_arrays(msg, names: tuple[str, ...], fields: Sequence[str]) -> None:
 
 
 def unit_quaternion(quat_wxyz, what: str) -> None:
+    norm = math.sqrt(sum([x * x for x in quat_wxyz])) if len(quat_wxyz) == 4 else math.nan
+    if abs(norm - 1.0) <= 1e-2:  # false for a NaN or infinite norm
+        return
     if len(quat_wxyz) != 4 or not all(math.isfinite(x) for x in quat_wxyz):
         raise MessageRejected(f"{what} is not 4 finite numbers")
-    norm = math.sqrt(sum(x * x for x in quat_wxyz))
-    if abs(norm - 1.0) > 1e-2:
-        raise MessageRejected(f"{what} has norm {norm:.4f}, not a unit quaternion")
+    raise MessageRejected(f"{what} has norm {norm:.4f}, not a unit quaternion")
 
 
 def make_robot_state(names: Sequence[str]) -> Validator:

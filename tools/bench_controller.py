@@ -3,9 +3,10 @@
 
 Drives the pure Quickster core with MuJoCo in-process (truth state, no LCM, so only the
 controller is measured): stand, then walk at --vx. Each tick also does exactly the node's
-message work — decode + validate a STATE_ESTIMATE, encode JOINT_COMMAND and CONTROLLER_STATUS —
-timed as "io". Prints p50/p99/max per stage in ms ("total_cpu": the tick's thread CPU time,
-which leaves out the time the OS gave to other processes on a shared machine), then the QP's
+message work, with the node's decoder and encoders (quickster_hil.wire, controller.messages):
+decode + validate a STATE_ESTIMATE, build and encode JOINT_COMMAND and CONTROLLER_STATUS, timed
+as "io". Prints p50/p99/max per stage in ms ("total_cpu": the tick's thread CPU time, which
+leaves out the time the OS gave to other processes on a shared machine), then the QP's
 iteration counts and statuses. Benchmark only: it asserts nothing.
 
     python tools/bench_controller.py [--seconds 10] [--vx 0.5]
@@ -25,7 +26,7 @@ from controller import messages
 from controller.core import Quickster, WalkingRequest
 from controller.state import from_message
 from controller.wbc.solver import QPStatus
-from quickster_hil import validate
+from quickster_hil import validate, wire
 from quickster_hil.model import load_model
 from quickster_hil.robot import SIDES
 
@@ -56,20 +57,22 @@ def run(seconds: float, vx: float) -> tuple[dict[str, list[float]], list[int], C
     mujoco.mj_forward(m, d)
     foot_geoms = {s: m.geom(f"{s}_sole_geom").id for s in SIDES}
     check = validate.make_state_estimate(robot.joint_names)
+    decoder = wire.StateEstimateDecoder(robot.joint_names)
+    command_encoder, status_encoder = wire.JointCommandEncoder(robot.joint_names), messages.StatusEncoder()
     samples: dict[str, list[float]] = {}
     iterations: list[int] = []
     statuses: Counter = Counter()
     for k in range(int(seconds * 1000)):
         data = estimate_message(m, d, robot.joint_names, foot_geoms)
         t0, cpu0 = time.perf_counter(), time.thread_time()
-        msg = lcmtypes.state_estimate_t.decode(data)
+        msg = decoder.decode(data)
         check(msg)
         state = from_message(msg, "estimate")
         t_in = time.perf_counter()
         out = core.step(state, WalkingRequest(walk=d.time > 1.0, v=np.array([vx, 0.0, 0.0])))
         t_core = time.perf_counter()
-        messages.joint_command(out, robot.joint_names, msg.utime, msg.utime).encode()
-        messages.controller_status(out.status, 0.0, {}).encode()
+        messages.joint_command(command_encoder, out, msg.utime, msg.utime)
+        status_encoder.encode(out.status, 0.0, {})
         t_out, cpu_out = time.perf_counter(), time.thread_time()
         if k > 500:  # skip warm-up
             for stage, ms in core.timing.last.items():

@@ -3,12 +3,14 @@
 Floating-base dynamics (equality):  M_u q̈ + h_u = Σ J_{c,u}ᵀ f       (the 6 unactuated rows)
 Torques (inequality):             τ = M_a q̈ + h_a − J_{c,a}ᵀ f,  −τ_max ≤ τ ≤ τ_max
 Friction pyramid:                 |f_x| ≤ μ f_z,  |f_y| ≤ μ f_z   (flat ground, world axes)
-Normal force bounds:              0 ≤ f_z ≤ f_z,max  (0 for a swinging foot; ramps at switches)
-Stance foot (switchable rows):    J q̈ + J̇v = a_des, a_des = −K_p e − K_d ė (drift feedback)
+Normal force bounds:              0 ≤ f_z ≤ f_z,max  (ramps at switches; a swinging foot has no f)
+Stance foot (loaded feet):        J q̈ + J̇v = a_des, a_des = −K_p e − K_d ė (drift feedback)
 Joint limits:                     q + q̇ h + ½ q̈ h² inside the range over a short horizon h
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 
@@ -47,20 +49,25 @@ def friction_pyramid(layout: Layout, mu: float) -> Inequality:
 
 
 def normal_force_bounds(layout: Layout, fz_max: np.ndarray) -> Inequality:
-    """0 ≤ f_z,i ≤ f_z,max,i for every corner (f_z,max = 0 takes a corner out of contact)."""
+    """0 ≤ f_z,i ≤ f_z,max,i for every corner (f_z,max ramps a foot's load at contact switches)."""
+    return Inequality(_normal_force_rows(layout), np.zeros(layout.num_corners), np.asarray(fz_max, dtype=float),
+                      layout.forces)
+
+
+@lru_cache(maxsize=None)
+def _normal_force_rows(layout: Layout) -> np.ndarray:
+    """The rows picking each corner's f_z out of the forces (constant per layout, read-only)."""
     k = layout.num_corners
     C = np.zeros((k, 3 * k))
     C[np.arange(k), 3 * np.arange(k) + 2] = 1.0
-    return Inequality(C, np.zeros(k), np.asarray(fz_max, dtype=float), layout.forces)
+    C.flags.writeable = False
+    return C
 
 
-def stance_foot(layout: Layout, J: np.ndarray, Jdot_v: np.ndarray, a_desired: np.ndarray,
-                active: bool) -> Inequality:
-    """Six rows J q̈ = a_des − J̇v on q̈, enforced (l = u) when `active`, else free (±INF)."""
-    if active:
-        rhs = a_desired - Jdot_v
-        return Inequality(J, rhs, rhs.copy(), layout.qdd)
-    return Inequality(J, np.full(6, -INF), np.full(6, INF), layout.qdd)
+def stance_foot(layout: Layout, J: np.ndarray, Jdot_v: np.ndarray, a_desired: np.ndarray) -> Inequality:
+    """Six rows J q̈ = a_des − J̇v on q̈ (l = u: enforced; only loaded feet have them)."""
+    rhs = a_desired - Jdot_v
+    return Inequality(J, rhs, rhs.copy(), layout.qdd)
 
 
 def joint_limits(layout: Layout, q: np.ndarray, qd: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,

@@ -102,7 +102,7 @@ class WarmStartedQP:
 
     def _usable(self) -> bool:
         info = self.qp.results.info
-        if not np.all(np.isfinite(self.qp.results.x)):
+        if not np.isfinite(self.qp.results.x).all():
             return False
         if info.status == _Output.PROXQP_SOLVED:
             return True

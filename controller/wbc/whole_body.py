@@ -17,7 +17,7 @@ from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.layout import Layout
 from controller.wbc.qp_types import Objective, QPProblem, Residual, assemble
 from controller.wbc.references import FrameReference, WbcReferences
-from controller.wbc.solver import QPSolution, SolverSettings, WarmStartedQP
+from controller.wbc.solver import QPFailed, QPSolution, SolverSettings, WarmStartedQP
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
 
@@ -75,18 +75,20 @@ class WbcConfig:
 class WbcOutput:
     tau: np.ndarray  # N m, actuated joints
     qdd: np.ndarray
-    forces: np.ndarray  # (num_corners, 3) world, N
+    forces: np.ndarray  # (corners of both feet, 3) world, N; zeros on an unloaded foot
     solution: QPSolution
     problem: QPProblem
+    contacts: tuple[str, ...]  # the loaded feet: the ones with force variables
 
 
 class WholeBodyController:
     def __init__(self, robot: RobotModel, config: WbcConfig = WbcConfig()):
         self.robot, self.config = robot, config
-        self.layout = Layout(robot.nv, len(robot.corner_frames["left"]))
+        k = len(robot.corner_frames["left"])
+        self.layouts = {c: Layout(robot.nv, k, c) for c in CONTACT_SETS}
+        self.layout = self.layouts[SIDES]  # both feet loaded: the largest QP
         self.tau_max = robot.torque_limits()
         self.damping = np.array(robot.model.damping[6:])
-        self.friction = K.friction_pyramid(self.layout, config.friction_mu)
         self.joints = slice(6, robot.nv)
         w = config.weights
         arms = [n for s in robot.files.config.arms for n in robot.files.config.arms[s].joints]
@@ -96,39 +98,45 @@ class WholeBodyController:
         self.com_weights = np.array(w.com, dtype=float)
         self.orientation_weights = (np.full(3, w.pelvis_orientation), np.full(3, w.chest_orientation))
         self.momentum_weights = np.full(3, w.angular_momentum)
-        self.f_previous = np.zeros(3 * self.layout.num_corners)
+        self.f_previous = np.zeros(3 * k * len(SIDES))  # N, every corner of both feet
         self.legs = LegGeometry(robot)
         self.q_min = robot.model.lowerPositionLimit[7:] + config.joint_limit_margin
         self.q_max = robot.model.upperPositionLimit[7:] - config.joint_limit_margin
         for side in SIDES:
             i = robot.joint_v_index(robot.files.config.legs[side].knee_joint) - 6
             self.q_min[i] = max(self.q_min[i], config.knee_min_angle)
-        n_in = 12 + self.layout.num_corners * 5 + 2 * robot.num_joints
-        self.qp = WarmStartedQP(self.layout.n, 6, n_in, config.solver)
+        self.friction = {c: K.friction_pyramid(L, config.friction_mu) for c, L in self.layouts.items()}
+        self.qps = {c: WarmStartedQP(L.n, 6, 6 * len(c) + 5 * L.num_corners + 2 * robot.num_joints, config.solver)
+                    for c, L in self.layouts.items()}
+        # where each layout's force variables sit among all corners' forces (both feet, 3 per corner)
+        self.force_index = {c: np.concatenate([np.arange(3 * k * SIDES.index(s), 3 * k * (SIDES.index(s) + 1))
+                                               for s in c]) for c in CONTACT_SETS}
+        self.corner_rows = {c: i[2::3] // 3 for c, i in self.force_index.items()}  # rows of `forces`
+        self._built: tuple[tuple[str, ...], np.ndarray] | None = None  # (contacts, Jc) of the last build
 
-    def corner_jacobians(self, terms: RigidBodyTerms) -> tuple[np.ndarray, np.ndarray]:
-        """(positions (k, 3), stacked point Jacobians Jc (3k x nv)) in Layout corner order."""
-        return terms.memo("wbc.corner_jacobians", lambda: self._stack_corners(terms))
-
-    @staticmethod
-    def _stack_corners(terms: RigidBodyTerms) -> tuple[np.ndarray, np.ndarray]:
-        feet = [terms.corners(s) for s in SIDES]
-        return np.concatenate([f.p_in_world for f in feet]), np.concatenate([f.J for f in feet])
+    def corner_jacobians(self, terms: RigidBodyTerms, sides: tuple[str, ...] = SIDES
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (k, 3), stacked point Jacobians Jc (3k x nv)) of the corners of `sides`."""
+        return terms.memo(("wbc.corner_jacobians", sides), lambda: _stack_corners(terms, sides))
 
     def build(self, terms: RigidBodyTerms, refs: WbcReferences) -> QPProblem:
-        p_corners, Jc = self.corner_jacobians(terms)
-        self._Jc = Jc
-        c, L = self.config, self.layout
-        fz_max = np.array([refs.load_fraction[s] * c.fz_max_per_corner for s in SIDES]).repeat(L.corners_per_foot)
-        inequalities = [self.stance_rows(terms, refs, s) for s in SIDES]
-        inequalities += [K.normal_force_bounds(L, fz_max), self.friction,
+        """The QP over the loaded feet's forces (load_fraction > 0); raises QPFailed if none is."""
+        contacts = tuple(s for s in SIDES if refs.load_fraction[s] > 0)
+        if not contacts:
+            raise QPFailed("no foot is loaded: nothing to stand on")
+        L, c = self.layouts[contacts], self.config
+        p_corners, Jc = self.corner_jacobians(terms, contacts)
+        self._built = (contacts, Jc)
+        fz_max = np.array([refs.load_fraction[s] * c.fz_max_per_corner for s in contacts]).repeat(L.corners_per_foot)
+        inequalities = [self.stance_rows(terms, refs, s, L) for s in contacts]
+        inequalities += [K.normal_force_bounds(L, fz_max), self.friction[contacts],
                          K.torque_limits(L, terms.M, terms.h, Jc, self.tau_max),
                          K.joint_limits(L, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
                                         c.joint_limit_horizon, c.joint_limit_qdd_max)]
-        return assemble(L.n, self.objectives(terms, refs, p_corners),
+        return assemble(L.n, self.objectives(terms, refs, L, p_corners),
                         [K.dynamics(L, terms.M, terms.h, Jc)], inequalities)
 
-    def stance_rows(self, terms: RigidBodyTerms, refs: WbcReferences, side: str):
+    def stance_rows(self, terms: RigidBodyTerms, refs: WbcReferences, side: str, layout: Layout):
         """a_des = −K_d twist + K_p [p_hold − p; log(R_hold Rᵀ)]: the drift feedback of a stance foot."""
         foot = terms.frame(self.robot.sole_frame[side])
         g = self.config.gains
@@ -137,22 +145,25 @@ class WholeBodyController:
         if hold is not None:
             a_des[:3] += g.stance_kp * (hold.p - foot.p_in_world)
             a_des[3:] += g.stance_kp * T.orientation_error(hold.R, foot.R_world_frame)
-        return K.stance_foot(self.layout, foot.J, foot.Jdot_v, a_des, refs.load_fraction[side] > 0)
+        return K.stance_foot(layout, foot.J, foot.Jdot_v, a_des)
 
-    def objectives(self, terms: RigidBodyTerms, refs: WbcReferences,
+    def objectives(self, terms: RigidBodyTerms, refs: WbcReferences, L: Layout,
                    p_corners: np.ndarray) -> list[Objective | Residual]:
-        w, L = self.config.weights, self.layout
-        objs: list[Objective | Residual] = [
-            T.regularization(L, w.qdd_regularization, w.force_regularization, self.f_previous, w.force_rate)]
+        """Every cost of the tick; p_corners are the corners of L's loaded feet, in L order."""
+        w = self.config.weights
+        objs: list[Objective | Residual] = [T.regularization(
+            L, w.qdd_regularization, w.force_regularization, self.f_previous[self.force_index[L.contacts]],
+            w.force_rate)]
         objs += self.orientation_objectives(terms, refs)
         objs += [self.swing_objective(terms, ref, s) for s, ref in refs.swing.items() if ref is not None]
         objs += self.balance_objectives(terms, refs)
         objs += self.posture_objectives(terms, refs)
         k = L.corners_per_foot
         for sides, r_cop in refs.cop.items():
-            if r_cop is not None and any(refs.load_fraction[s] > 0 for s in sides):
-                corners = np.concatenate([p_corners[SIDES.index(s) * k:(SIDES.index(s) + 1) * k] for s in sides])
-                objs.append(T.cop_task(L, sides, corners, r_cop, w.cop))
+            loaded = tuple(s for s in sides if s in L.contacts)  # an unloaded foot carries no force
+            if r_cop is not None and loaded:
+                corners = np.concatenate([p_corners[L.contacts.index(s) * k:][:k] for s in loaded])
+                objs.append(T.cop_task(L, loaded, corners, r_cop, w.cop))
         return objs
 
     def orientation_objectives(self, terms, refs) -> list[Residual]:
@@ -217,13 +228,27 @@ class WholeBodyController:
         return [T.joint_acceleration_task(self.joints, qdd, self.posture_weights)]
 
     def solve(self, terms: RigidBodyTerms, problem: QPProblem) -> WbcOutput:
-        """Solve (raises QPFailed) and recover the joint torques from the actuated rows."""
-        solution = self.qp.solve(problem)
+        """Solve the last built problem (raises QPFailed) and recover the joint torques from the
+        actuated rows; `forces` lists every corner of both feet (zeros on an unloaded foot)."""
+        contacts, Jc = self._built
+        L = self.layouts[contacts]
+        if problem.H.shape[0] != L.n:
+            raise ValueError(f"problem has {problem.H.shape[0]} variables; the last build ({contacts}) has {L.n}")
+        solution = self.qps[contacts].solve(problem)
         x = solution.x
-        tau = K.joint_torques(self.layout, terms.M, terms.h, self._Jc, x)
+        tau = K.joint_torques(L, terms.M, terms.h, Jc, x)
         if self.config.compensate_joint_damping:
             tau = tau + self.damping * terms.v[6:]
         tau = np.clip(tau, -self.tau_max, self.tau_max)
-        self.f_previous = x[self.layout.forces].copy()
-        forces = x[self.layout.forces].reshape(-1, 3)
-        return WbcOutput(tau, x[self.layout.qdd], forces, solution, problem)
+        f_all = np.zeros_like(self.f_previous)
+        f_all[self.force_index[contacts]] = x[L.forces]
+        self.f_previous = f_all
+        return WbcOutput(tau, x[L.qdd], f_all.reshape(-1, 3), solution, problem, contacts)
+
+
+CONTACT_SETS: tuple[tuple[str, ...], ...] = (SIDES, SIDES[:1], SIDES[1:])  # both feet, one, the other
+
+
+def _stack_corners(terms: RigidBodyTerms, sides: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    feet = [terms.corners(s) for s in sides]
+    return np.concatenate([f.p_in_world for f in feet]), np.concatenate([f.J for f in feet])

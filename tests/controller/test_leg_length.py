@@ -84,3 +84,24 @@ def test_leg_length_jacobian_is_the_knee_column_and_matches_finite_differences(r
         l_plus = legs.kinematics(terms, side).l
         terms.update(q, v)
         assert (l_plus - lk.l) / eps == pytest.approx(lk.J @ v, rel=1e-4, abs=1e-7)
+
+
+def test_l_max_shortens_linearly_with_the_commanded_speed(robot):
+    """l_max = l_max_fraction · L up to the first fast speed, fast_l_max_fraction · L from the
+    second, linear in between (|vx|: backward walking alike), fixed at each touchdown."""
+    legs = LegGeometry(robot)
+    cfg = LegLengthConfig()
+    ctl = LegLengthController(cfg, legs.full_length)
+    (v_lo, v_hi), L = cfg.fast_l_max_speeds, legs.full_length
+    for vx in (0.0, 0.5, v_lo, -v_lo):
+        assert ctl.l_max_for(vx) == pytest.approx(cfg.l_max_fraction * L, abs=1e-12)
+    for vx in (v_hi, 2.0, -v_hi):
+        assert ctl.l_max_for(vx) == pytest.approx(cfg.fast_l_max_fraction * L, abs=1e-12)
+    middle = 0.5 * (cfg.l_max_fraction + cfg.fast_l_max_fraction) * L
+    assert ctl.l_max_for(0.5 * (v_lo + v_hi)) == pytest.approx(middle, abs=1e-12)
+    ctl.touchdown(0.99 * L, vx=v_hi)  # a touchdown above this stance's l_max holds l_max
+    assert ctl.l_max == pytest.approx(cfg.fast_l_max_fraction * L) and ctl.l0 == ctl.l_max
+    slow = LegLengthController(LegLengthConfig(beta=1.0), L)
+    slow.touchdown(0.8, vx=v_hi)
+    rows = simulate(slow, lambda t: 0.0, l0=0.80, T=1.5)  # simulate's touchdown: vx = 0
+    assert rows[-1][3] == pytest.approx(cfg.l_max_fraction * L, abs=2e-3)  # the full l_max again

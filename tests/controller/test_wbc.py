@@ -170,7 +170,7 @@ def test_the_same_inputs_give_the_same_problem_and_every_build_is_a_fresh_value(
 def test_poisoned_warm_start_is_retried_cold(robot):
     """A warm start that fails (here: NaN) is retried cold: the answer is a fresh cold solve's."""
     s = Solved(robot, "standing")
-    results = s.wbc.qp.qp.results
+    results = s.wbc.qps[SIDES].qp.results
     results.x[:], results.y[:], results.z[:] = np.nan, np.nan, np.nan
     problem = s.wbc.build(s.terms, s.scenario.refs)
     retry = s.wbc.solve(s.terms, problem)
@@ -186,7 +186,7 @@ def test_an_infeasible_problem_raises_and_the_next_one_solves_cold(robot):
     l[12:20] = 1e4  # every corner's f_z ≥ 10 kN while f_z ≤ 2 kN: no solution
     with pytest.raises(QPFailed):
         s.wbc.solve(s.terms, s.problem._replace(l=l))
-    assert not s.wbc.qp.initialised
+    assert not s.wbc.qps[SIDES].initialised
     assert s.wbc.solve(s.terms, s.problem).solution.status == QPStatus.SOLVED
 
 
@@ -225,3 +225,23 @@ def test_core_holds_then_damps_when_the_qp_fails(robot, monkeypatch):
     np.testing.assert_array_equal(held.tau, good.tau)
     assert damped.status.qp_status == QPStatus.FAILED_DAMPING and damped.damping
     assert np.all(np.isfinite(damped.tau))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_only_loaded_feet_have_force_variables(robot, solved, name):
+    """x = [q̈, f of the loaded feet]: a swinging foot adds no variables and no rows (6 stance
+    rows, 5 force rows per corner, torque and joint-limit rows per joint)."""
+    s = solved[name]
+    loaded = [side for side in SIDES if s.scenario.refs.load_fraction[side] > 0]
+    k, nj = s.wbc.layout.corners_per_foot, robot.num_joints
+    assert s.problem.H.shape == (robot.nv + 3 * k * len(loaded),) * 2
+    assert len(s.problem.l) == 6 * len(loaded) + 5 * k * len(loaded) + 2 * nj
+    assert s.out.forces.shape == (k * len(SIDES), 3)
+
+
+def test_no_loaded_foot_is_a_qp_failure_not_a_crash(robot):
+    s = Solved(robot, "standing")
+    refs = copy.deepcopy(s.scenario.refs)
+    refs.load_fraction = {side: 0.0 for side in SIDES}
+    with pytest.raises(QPFailed, match="no foot is loaded"):
+        s.wbc.build(s.terms, refs)

@@ -1,0 +1,185 @@
+"""Fast LCM encoding and decoding of the controller's 1 kHz messages, byte-identical to lcm-gen's.
+
+The generated lcmtypes code packs and unpacks field by field through a BytesIO (10-20 us a
+message). Here a message's fixed parts are precompiled `struct` formats (big-endian, no padding:
+one format for several fields gives the bytes the generated code writes field by field), and a
+constant string array (the joint names, the estimator's filter state names, the bus channels) is
+one block of bytes, compared or copied whole.
+
+The decoders fall back to the generated decode for whatever does not fit the fast layout (other
+joint names, a bad fingerprint, truncated data), so every result and every error is lcm-gen's own:
+a malformed message still raises, and `Bus` counts and drops it. Trailing bytes after a message
+are ignored, as the generated decoders ignore them.
+"""
+
+from __future__ import annotations
+
+import struct
+from functools import lru_cache
+from typing import Sequence
+
+import numpy as np
+
+import lcmtypes
+
+_LENGTH = struct.Struct(">I")  # a string's byte count, its terminating NUL included
+
+
+@lru_cache(maxsize=256)
+def encode_string(text: str) -> bytes:
+    """One LCM string: byte count + UTF-8 bytes + NUL (cached: the same few strings recur)."""
+    encoded = text.encode("utf-8")
+    return _LENGTH.pack(len(encoded) + 1) + encoded + b"\0"
+
+
+def string_block(strings: Sequence[str]) -> bytes:
+    """An LCM string array as it is on the wire (without its size field)."""
+    return b"".join(encode_string(s) for s in strings)
+
+
+def blank(msg_type):
+    """An instance of an lcmtypes class without its __init__ defaults (the caller sets every slot)."""
+    return msg_type.__new__(msg_type)
+
+
+class KnownStrings:
+    """A string array and its wire bytes. Decoding `block` as `len(strings)` strings gives `strings`
+    back, so a decoder that finds `block` where the array is has the generated decode's result."""
+
+    def __init__(self, strings: Sequence[str] = ()):
+        self.strings, self.block = list(strings), string_block(strings)
+
+
+class StateEstimateDecoder:
+    """`decode(data)` gives what `lcmtypes.state_estimate_t.decode(data)` gives. It is fast when the
+    joint names are `joint_names` and the filter state names and the innovation count are those of
+    the previous message: all that follows the status string is then one precompiled format."""
+
+    _HEAD = struct.Struct(">qbI")  # utime, valid, status byte count
+
+    def __init__(self, joint_names: Sequence[str]):
+        self.msg_type = lcmtypes.state_estimate_t
+        self.fingerprint = self.msg_type._get_packed_fingerprint()
+        self.joint_names = KnownStrings(joint_names)
+        self._expect(KnownStrings(), 0)
+
+    def _expect(self, state_names: KnownStrings, num_innovations: int) -> None:
+        """Lay out the fast path for these filter state names and this many innovations."""
+        self.state_names, self.num_innovations = state_names, num_innovations
+        n, s = len(self.joint_names.strings), len(state_names.strings)
+        # base (13 d), num_joints, joint_name, q, qd, foot_contact, contact_probability,
+        # foot_position_in_world, num_states, state_name, covariance_diagonal, tick_time_ms,
+        # num_innovations, innovation
+        self.body = struct.Struct(f">13di{len(self.joint_names.block)}s{2 * n}d2b2d6di"
+                                  f"{len(state_names.block)}s{s}ddi{num_innovations}d")
+
+    def decode(self, data: bytes) -> lcmtypes.state_estimate_t:
+        msg = self._decode_known(data) if isinstance(data, bytes) and data.startswith(self.fingerprint) else None
+        if msg is None:
+            msg = self.msg_type.decode(data)  # raises on malformed data
+            self._expect(KnownStrings(msg.state_name), msg.num_innovations)
+        return msg
+
+    def _decode_known(self, data: bytes) -> lcmtypes.state_estimate_t | None:
+        """The message, or None when it does not have the expected layout."""
+        try:
+            utime, valid, status_length = self._HEAD.unpack_from(data, 8)
+            start = 8 + self._HEAD.size
+            values = self.body.unpack_from(data, start + status_length)
+        except struct.error:  # too short for the layout
+            return None
+        n, s = len(self.joint_names.strings), len(self.state_names.strings)
+        feet = 15 + 2 * n  # index of foot_contact, after q and qd
+        tail = feet + 12 + s  # index of tick_time_ms, after covariance_diagonal
+        if (values[13], values[14], values[feet + 10], values[feet + 11], values[tail + 1]) != \
+                (n, self.joint_names.block, s, self.state_names.block, self.num_innovations):
+            return None
+        msg = blank(self.msg_type)
+        msg.utime, msg.valid = utime, bool(valid)
+        msg.status = data[start:start + status_length][:-1].decode("utf-8", "replace")
+        _set_base(msg, values, 0)
+        msg.num_joints, msg.joint_name = n, list(self.joint_names.strings)
+        msg.q, msg.qd = values[15:15 + n], values[15 + n:feet]
+        msg.foot_contact = [bool(values[feet]), bool(values[feet + 1])]
+        msg.contact_probability = values[feet + 2:feet + 4]
+        msg.foot_position_in_world = [values[feet + 4:feet + 7], values[feet + 7:feet + 10]]
+        msg.num_states, msg.state_name = s, list(self.state_names.strings)
+        msg.covariance_diagonal = values[feet + 12:tail]
+        msg.tick_time_ms, msg.num_innovations, msg.innovation = values[tail], values[tail + 1], values[tail + 2:]
+        return msg
+
+
+class SimTruthDecoder:
+    """`decode(data)` gives what `lcmtypes.sim_truth_t.decode(data)` gives. It is fast when the joint
+    names are `joint_names`: what precedes and what follows the disturbance_body string are then
+    one precompiled format each."""
+
+    _TAIL = struct.Struct(">7d")  # disturbance force (3), torque (3), terrain_height_offset
+
+    def __init__(self, joint_names: Sequence[str]):
+        self.msg_type = lcmtypes.sim_truth_t
+        self.fingerprint = self.msg_type._get_packed_fingerprint()
+        self.joint_names = KnownStrings(joint_names)
+        n = len(self.joint_names.strings)
+        # utime, base (13 d), num_joints, joint_name, q, qd, com_position_in_world,
+        # com_velocity_in_world, foot_contact, foot_position_in_world, disturbance_body byte count
+        self.head = struct.Struct(f">q13di{len(self.joint_names.block)}s{2 * n}d3d3d2b6dI")
+
+    def decode(self, data: bytes) -> lcmtypes.sim_truth_t:
+        msg = self._decode_known(data) if isinstance(data, bytes) and data.startswith(self.fingerprint) else None
+        return msg if msg is not None else self.msg_type.decode(data)  # raises on malformed data
+
+    def _decode_known(self, data: bytes) -> lcmtypes.sim_truth_t | None:
+        """The message, or None when it does not have the expected layout."""
+        try:
+            values = self.head.unpack_from(data, 8)
+            start = 8 + self.head.size
+            tail = self._TAIL.unpack_from(data, start + values[-1])
+        except struct.error:  # too short for the layout
+            return None
+        n = len(self.joint_names.strings)
+        if (values[14], values[15]) != (n, self.joint_names.block):
+            return None
+        com = 16 + 2 * n  # index of com_position_in_world, after q and qd
+        msg = blank(self.msg_type)
+        msg.utime = values[0]
+        _set_base(msg, values, 1)
+        msg.num_joints, msg.joint_name = n, list(self.joint_names.strings)
+        msg.q, msg.qd = values[16:16 + n], values[16 + n:com]
+        msg.com_position_in_world, msg.com_velocity_in_world = values[com:com + 3], values[com + 3:com + 6]
+        msg.foot_contact = [bool(values[com + 6]), bool(values[com + 7])]
+        msg.foot_position_in_world = [values[com + 8:com + 11], values[com + 11:com + 14]]
+        msg.disturbance_body = data[start:start + values[-1]][:-1].decode("utf-8", "replace")
+        msg.disturbance_force_in_world, msg.disturbance_torque_in_world = tail[0:3], tail[3:6]
+        msg.terrain_height_offset = tail[6]
+        return msg
+
+
+def _set_base(msg, values: tuple, i: int) -> None:
+    """The floating-base fields of state_estimate_t and sim_truth_t from values[i:i + 13]."""
+    msg.base_position_in_world, msg.base_quat_wxyz = values[i:i + 3], values[i + 3:i + 7]
+    msg.base_velocity_in_world, msg.base_angular_velocity_in_base = values[i + 7:i + 10], values[i + 10:i + 13]
+
+
+class JointCommandEncoder:
+    """JOINT_COMMAND bytes for a fixed list of joints: the fingerprint and the joint name block are
+    packed once, here; per message the header is packed with struct and the arrays with numpy."""
+
+    _HEAD = struct.Struct(">qqbi")  # utime, state_utime, mode, num_joints
+
+    def __init__(self, joint_names: Sequence[str]):
+        self.joint_names = tuple(joint_names)
+        self.num_joints = len(self.joint_names)
+        self.fingerprint = lcmtypes.joint_command_t._get_packed_fingerprint()
+        self.names_block = string_block(self.joint_names)
+
+    def encode(self, utime: int, state_utime: int, mode: int, tau_ff, q_des, qd_des, kp, kd) -> bytes:
+        """The bytes of the lcmtypes.joint_command_t with these fields and this encoder's joint names.
+
+        utime, state_utime [us]; mode: MODE_TORQUE or MODE_DAMPING; tau_ff [N m], q_des [rad],
+        qd_des [rad/s], kp [N m/rad], kd [N m s/rad]: num_joints values each, taken as float64."""
+        arrays = np.array((tau_ff, q_des, qd_des, kp, kd), dtype=">f8")
+        if arrays.shape != (5, self.num_joints):
+            raise ValueError(f"joint command arrays of shape {arrays.shape}, expected (5, {self.num_joints})")
+        head = self._HEAD.pack(utime, state_utime, mode, self.num_joints)
+        return b"".join((self.fingerprint, head, self.names_block, arrays.tobytes()))
