@@ -70,6 +70,12 @@ def test_killing_the_estimator_mid_walk_holds_within_20ms_and_its_restart_is_rep
     try:
         watch.until(lambda: watch.sim_utime >= 3_000_000 and "estimator" in watch.pids, 120.0, "sim t = 3 s")
         victim = watch.pids["estimator"]
+        # Silence it first, until the stale limit has passed: on a sim bus staleness is judged in
+        # sim time, which advances only as the sim steps unanswered (~50 ms of wall time a tick),
+        # so a restart quicker than ~0.8 s could come back before the limit and nothing to test.
+        os.kill(victim, signal.SIGSTOP)
+        silent_from = watch.sim_utime
+        watch.until(lambda: watch.sim_utime >= silent_from + 30_000, 120.0, "30 ms of sim time, no estimates")
         os.kill(victim, signal.SIGKILL)
         killed_at = time.monotonic()
         code = proc.wait(timeout=240)
