@@ -13,6 +13,7 @@ from enum import Enum
 
 import numpy as np
 
+from controller.speed_schedule import by_speed
 from quickster_hil.config import check
 
 OTHER = {"left": "right", "right": "left"}
@@ -64,8 +65,7 @@ class GaitConfig:
 
     def swing_duration_for(self, vx: float) -> float:
         """T_ss for a commanded forward speed |vx| [s]."""
-        s = np.clip((abs(vx) - self.slow_speed) / max(self.fast_speed - self.slow_speed, 1e-9), 0.0, 1.0)
-        return float(self.swing_duration + s * (self.fast_swing_duration - self.swing_duration))
+        return by_speed(vx, (self.slow_speed, self.fast_speed), self.swing_duration, self.fast_swing_duration)
 
 
 @dataclass

@@ -17,6 +17,7 @@ from enum import Enum
 import numpy as np
 import pinocchio as pin
 
+from controller.speed_schedule import by_speed
 from quickster_hil.config import check
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
@@ -122,9 +123,7 @@ class LegLengthController:
     def l_max_for(self, vx: float) -> float:
         """l_max of a stance at commanded forward speed |vx| [m] (see LegLengthConfig)."""
         c = self.config
-        (v_lo, v_hi) = c.fast_l_max_speeds
-        s = min(max((abs(vx) - v_lo) / (v_hi - v_lo), 0.0), 1.0)
-        return (c.l_max_fraction + s * (c.fast_l_max_fraction - c.l_max_fraction)) * self.full_length
+        return by_speed(vx, c.fast_l_max_speeds, c.l_max_fraction, c.fast_l_max_fraction) * self.full_length
 
     def touchdown(self, l_at_touchdown: float, vx: float = 0.0) -> None:
         """Start a stance phase: HOLD at the touchdown length l₀, l_max set for the speed |vx|."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller.speed_schedule import by_speed
 from quickster_hil.config import check
 from quickster_hil.rotations import rotation_z
 
@@ -107,9 +108,7 @@ class StepCorrection:
     def speed_gain_for(self, vx: float) -> float:
         """K_v at commanded forward speed |vx| (see StepCorrectionConfig)."""
         c = self.config
-        (v_lo, v_hi) = c.fast_speeds
-        s = min(max((abs(vx) - v_lo) / (v_hi - v_lo), 0.0), 1.0)
-        return c.speed_gain + s * (c.fast_speed_gain - c.speed_gain)
+        return by_speed(vx, c.fast_speeds, c.speed_gain, c.fast_speed_gain)
 
     def _learn_ratio(self, v_cmd: np.ndarray) -> None:
         c = self.config

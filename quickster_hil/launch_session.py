@@ -9,7 +9,8 @@ from typing import Callable
 
 from quickster_hil.bus import Bus
 from quickster_hil.liveness import Liveness
-from quickster_hil.monitor import FallCriteria, Monitor, ProgressLine
+from quickster_hil.monitor import FallCriteria, Monitor
+from quickster_hil.progress_line import ProgressLine
 from quickster_hil.process_plan import RunOptions
 from quickster_hil.processes import (Child, ProcessSpec, RunFailed, StartupTimeout, crash_of, describe_exit,
                                      first_crash, first_crashed_child, has_udp_socket, lcm_port,
