@@ -60,7 +60,11 @@ class SafetyConfig:
     hold_time: float = 2.0  # s of robot time in HOLD before DAMPING
     resume_wait: float = 0.1  # s wall without a returning state that ends resuming
     resume_answer_delay: float = 0.005  # s wall a ROBOT_STATE waits for its answer while resuming
-    keep_core_time: float = 0.05  # s of robot time: a shorter outage resumes with the same core
+    # s of robot time: a shorter outage resumes with the same core. Measured in real time at
+    # 0.5 m/s (estimator SIGSTOPped mid-walk, twice): the same core walks on after outages of 0.1
+    # and 0.17 s; a fresh core (it starts standing) fell after 0.054 and 0.12 s outages, and
+    # after ~0.23 s both fall (a held walking robot topples).
+    keep_core_time: float = 0.2
     # Fall: base origin below this fraction of the standing base height above the lower foot, or
     # the base z axis tilted beyond max_tilt_deg (walking stays within ~10°).
     fall_height_fraction: float = 0.65
@@ -83,7 +87,8 @@ class SafetyConfig:
         check(0.0 <= self.resume_wait <= 1.0, "safety.resume_wait", "must be in [0, 1] s")
         check(0.0 <= self.resume_answer_delay < self.stale_robot_time, "safety.resume_answer_delay",
               "must be in [0, stale_robot_time) s")
-        check(0.0 <= self.keep_core_time <= self.hold_time, "safety.keep_core_time", "must be in [0, hold_time] s")
+        check(0.0 <= self.keep_core_time <= 10.0, "safety.keep_core_time",  # in effect at most hold_time
+              "must be in [0, 10] s")
         check(0.0 < self.fall_height_fraction < 1.0, "safety.fall_height_fraction", "must be in (0, 1)")
         check(0.0 < self.fall_max_tilt_deg <= 180.0, "safety.fall_max_tilt_deg", "must be in (0, 180]")
         check(self.hold_kp_per_torque_limit >= 0.0, "safety.hold_kp_per_torque_limit", "must be >= 0")

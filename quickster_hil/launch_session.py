@@ -20,6 +20,11 @@ from quickster_hil.scenarios import Scenario
 from quickster_hil.summary import RunRecord, log_counts, summarize
 
 MAX_MESSAGES_PER_PUMP = 5000  # bound one pump so the loop still checks children and the clock
+# The play loop wakes every PLAY_PERIOD_S and takes what has arrived (the bus's 4 MB socket buffer
+# holds ~1 s of traffic), instead of waking for each of ~1500-3000 messages a second: the launcher
+# only observes, and its wake-ups took CPU from the sim, estimator and controller in real time
+# (measured at 500 Hz on 2 cores: launcher 18 % of a core before, see the README's real-time notes).
+PLAY_PERIOD_S = 0.01
 
 
 class Interrupted(Exception):
@@ -133,10 +138,13 @@ class Session:
         Afterwards the monitor keeps nothing newer (shutdown is not part of the scenario)."""
         m = self.monitor
         progress = ProgressLine(m, self.scenario.duration_s, self.progress_stream) if self.progress_stream else None
+        wake = time.monotonic()
         try:
             while not m.finished:
                 self._check_children()
-                self.pump(0.02)
+                wake = max(wake + PLAY_PERIOD_S, time.monotonic())
+                time.sleep(max(0.0, wake - time.monotonic()))
+                self.pump(0.0)
                 update(m.sim_time_s, *m.heading())
                 if progress:
                     progress.update()

@@ -15,6 +15,15 @@ like a shell would, not run through one) with placeholders {python} {lcm_url} {m
 {state_source}; e.g. the PD-hold test responder as the controller:
     --process-cmd 'controller={python} tests/helpers/pd_responder.py --lcm-url {lcm_url}'
 The command must exec the process itself (its heartbeat pid must be the child's pid).
+
+Priorities: in a real-time run the robot side (sim, estimator, controller) starts at niceness
+REALTIME_NICE (privileged users only, as the sim's own `realtime.nice`; otherwise each child's log
+says so). The logger always starts under SCHED_RR (LOGGER_RR_PRIORITY; LOGGER_NICE where that is
+refused): lcm-logger takes each message from LCM's receive queue, which holds 30 messages (not
+settable from its command line) and drops the rest, so a logger that waits ~10 ms for a busy CPU
+loses messages. Measured, 1 s lockstep runs: 4 of 6 lost 3-18 estimates at the launcher's
+niceness, 1 of 6 at niceness -5, 0 of 8 under SCHED_RR. (The kernel's RT throttling keeps 5 % of
+the CPU for everything else; lcm-logger needs ~7 % of one core and never spins.)
 """
 
 from __future__ import annotations
@@ -45,6 +54,9 @@ RESTARTABLE = ("estimator", "controller")
 CONFIG_HOOK = "resolve_config"
 PROCESS_MODULES = {"sim": "sim_server.cli", "estimator": "estimator.cli", "controller": "controller.cli"}
 PLACEHOLDER = re.compile(r"\{(\w+)\}")
+REALTIME_NICE = -10  # the robot side in a real-time run (the sim's realtime.nice default)
+LOGGER_RR_PRIORITY = 1  # lcm-logger, always (the lowest real-time priority)
+LOGGER_NICE = -5  # and its niceness, which counts where SCHED_RR is refused
 
 
 @dataclass(frozen=True)
@@ -133,11 +145,13 @@ def process_specs(o: RunOptions, out_dir: Path) -> list[ProcessSpec]:
     """The robot-side children (sim, estimator, controller), --process-cmd applied."""
     common = ("--lcm-url", o.lcm_url, "--model", o.model)
     sim_flags = (("--realtime",) if o.realtime else ()) + (("--seed", str(o.seed)) if o.seed is not None else ())
+    nice = REALTIME_NICE if o.realtime else None
     specs = [
-        ProcessSpec("estimator", _quickster("estimator", *common, *_sets(o.estimator_set)), "heartbeat", 1, 1, 5.0),
-        ProcessSpec("sim", _quickster("sim", *common, *sim_flags, *_sets(o.sim_set)), "heartbeat", 2, 1, 5.0),
+        ProcessSpec("estimator", _quickster("estimator", *common, *_sets(o.estimator_set)), "heartbeat", 1, 1, 5.0,
+                    nice),
+        ProcessSpec("sim", _quickster("sim", *common, *sim_flags, *_sets(o.sim_set)), "heartbeat", 2, 1, 5.0, nice),
         ProcessSpec("controller", _quickster("controller", *common, "--state-source", o.state_source,
-                                             *_sets(o.controller_set)), "heartbeat", 2, 0, 5.0),
+                                             *_sets(o.controller_set)), "heartbeat", 2, 0, 5.0, nice),
     ]
     return _overridden(specs, o, out_dir)
 
@@ -145,7 +159,7 @@ def process_specs(o: RunOptions, out_dir: Path) -> list[ProcessSpec]:
 def full_plan(o: RunOptions, out_dir: Path, specs: list[ProcessSpec], config_files: list[Path]) -> list[ProcessSpec]:
     """Logger and recorder around the robot-side children; the recorder embeds config_files."""
     logger = ProcessSpec("logger", (lcm_logger_executable(), f"--lcm-url={with_receive_buffer(o.lcm_url)}", "--force",
-                                    str(out_dir / "log.lcm")), "lcm_socket", 0, 3, 5.0)
+                                    str(out_dir / "log.lcm")), "lcm_socket", 0, 3, 5.0, LOGGER_NICE, LOGGER_RR_PRIORITY)
     recorder = ProcessSpec("recorder", _quickster("recorder", "--out", str(out_dir / "recording.rrd"),
                                                   "--lcm-url", o.lcm_url, "--model", o.model,
                                                   *(a for f in config_files for a in ("--config-file", str(f)))),

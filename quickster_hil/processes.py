@@ -55,6 +55,8 @@ class ProcessSpec:
     stage: int  # start order: a stage starts together, once every earlier stage is ready
     stop_order: int  # stop order: lower first; equal ones are stopped together
     grace_s: float  # s between SIGINT and SIGKILL
+    nice: int | None = None  # niceness the child starts with (None: the launcher's own)
+    rr_priority: int | None = None  # SCHED_RR priority instead (None: the normal scheduler)
 
 
 def describe_exit(code: int | None) -> str:
@@ -65,13 +67,29 @@ def describe_exit(code: int | None) -> str:
     return f"exit code {code}"
 
 
-def _parent_death_signal(parent_pid: int) -> Callable[[], None]:
-    """preexec_fn: SIGKILL this child when the launcher dies (and if it already has, exit)."""
+def _child_setup(parent_pid: int, spec: ProcessSpec) -> Callable[[], None]:
+    """preexec_fn: SIGKILL this child when the launcher dies (and if it already has, exit); set
+    its scheduling before it execs, so that every thread it starts has it. A niceness below the
+    launcher's, or SCHED_RR, needs privilege; without it the child says so in its log and runs on."""
     libc = ctypes.CDLL(None, use_errno=True)
+
+    def note(what: str, exc: OSError) -> None:
+        os.write(2, f"[launcher] note: could not start with {what} ({exc.strerror}); running at "
+                    f"niceness {os.getpriority(os.PRIO_PROCESS, 0)}\n".encode())
 
     def setup() -> None:
         if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0 or os.getppid() != parent_pid:
             os._exit(125)
+        if spec.nice is not None:
+            try:
+                os.setpriority(os.PRIO_PROCESS, 0, spec.nice)
+            except OSError as exc:
+                note(f"niceness {spec.nice}", exc)
+        if spec.rr_priority is not None:
+            try:
+                os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(spec.rr_priority))
+            except OSError as exc:
+                note(f"SCHED_RR priority {spec.rr_priority}", exc)
 
     return setup
 
@@ -88,7 +106,7 @@ class Child:
             self.proc = subprocess.Popen(
                 list(spec.argv), stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
                 env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                process_group=0, preexec_fn=_parent_death_signal(os.getpid()))
+                process_group=0, preexec_fn=_child_setup(os.getpid(), spec))
         except OSError as exc:
             self._log.write(f"could not start {spec.argv[0]!r}: {exc}\n".encode())
             self._log.close()

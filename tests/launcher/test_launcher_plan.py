@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from quickster_hil.config import ConfigError
-from quickster_hil.process_plan import (RunOptions, expand, full_plan, parse_process_cmd, process_specs,
-                                        write_process_configs)
+from quickster_hil.process_plan import (LOGGER_NICE, LOGGER_RR_PRIORITY, REALTIME_NICE, RunOptions, expand,
+                                        full_plan, parse_process_cmd, process_specs, write_process_configs)
 
 URL = "udpm://239.255.76.67:7701?ttl=0"
 MODEL = "/models/robot.xml"
@@ -118,3 +118,17 @@ def test_resolved_config_is_written_from_the_process_cli_hook(tmp_path, monkeypa
     assert (tmp_path / "sim.toml").read_text() == "gain = 2.5\nseed = 5\n"
     overridden = process_specs(RunOptions(lcm_url=URL, model=MODEL, process_cmd={"sim": "{python} x.py"}), tmp_path)
     assert write_process_configs(overridden, tmp_path, {"sim": "fake_sim_cli"}) == []
+
+
+def test_a_real_time_run_raises_the_robot_side_and_the_logger(tmp_path):
+    p = plan(tmp_path, realtime=True)
+    assert {name: s.nice for name, s in p.items()} == {"logger": LOGGER_NICE, "recorder": None, "sim": REALTIME_NICE,
+                                                       "estimator": REALTIME_NICE, "controller": REALTIME_NICE}
+    assert REALTIME_NICE < LOGGER_NICE < 0  # the robot side first, and the logger before the rest
+    assert {name: s.rr_priority for name, s in p.items() if s.rr_priority is not None} == {"logger": LOGGER_RR_PRIORITY}
+
+
+def test_a_lockstep_run_raises_only_the_logger(tmp_path):
+    p = plan(tmp_path)
+    assert {name: s.nice for name, s in p.items() if s.nice is not None} == {"logger": LOGGER_NICE}
+    assert {name: s.rr_priority for name, s in p.items() if s.rr_priority is not None} == {"logger": LOGGER_RR_PRIORITY}

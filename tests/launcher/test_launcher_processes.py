@@ -153,3 +153,54 @@ def test_has_udp_socket_sees_the_port_a_process_has_bound(tmp_path):
         assert not has_udp_socket(os.getpid(), port)
     finally:
         child.reap()
+
+
+REPORT_NICENESS = """
+    import os, threading
+    thread = threading.Thread(target=lambda: print(os.getpriority(os.PRIO_PROCESS, threading.get_native_id())))
+    thread.start()
+    thread.join()
+"""
+
+
+def test_child_and_its_threads_start_at_the_niceness_of_its_spec(tmp_path):
+    own = os.getpriority(os.PRIO_PROCESS, 0)
+    lower = min(19, own + 3)
+    child = Child(ProcessSpec("nice", python(REPORT_NICENESS), "heartbeat", 0, 0, 2.0, lower), tmp_path)
+    wait_exited(child)
+    assert child.reap() == 0
+    assert child.log_path.read_text().split() == [str(lower)]  # a thread started after exec has it too
+
+
+def test_a_niceness_the_launcher_may_not_set_is_reported_in_the_log_and_the_child_runs(tmp_path):
+    child = Child(ProcessSpec("greedy", python(REPORT_NICENESS), "heartbeat", 0, 0, 2.0, -20), tmp_path)
+    wait_exited(child)
+    assert child.reap() == 0
+    lines = child.log_path.read_text().splitlines()
+    if _may_raise_priority():  # the test's own privilege decides which outcome is right
+        assert lines == ["-20"]
+    else:
+        assert lines[0].startswith("[launcher] note: could not start with niceness -20 (Permission denied)")
+        assert lines[1] == str(os.getpriority(os.PRIO_PROCESS, 0))
+
+
+REPORT_SCHEDULER = "import os; print(os.sched_getscheduler(0) == os.SCHED_RR, os.sched_getparam(0).sched_priority)"
+
+
+def test_a_child_under_sched_rr_runs_so_or_says_why_not(tmp_path):
+    child = Child(ProcessSpec("rr", python(REPORT_SCHEDULER), "heartbeat", 0, 0, 2.0, rr_priority=1), tmp_path)
+    wait_exited(child)
+    assert child.reap() == 0
+    lines = child.log_path.read_text().splitlines()
+    if _may_raise_priority():
+        assert lines == ["True 1"]
+    else:
+        assert lines[0].startswith("[launcher] note: could not start with SCHED_RR priority 1")
+        assert lines[1] == "False 0"
+
+
+def _may_raise_priority() -> bool:
+    """True if this process may go below its niceness (root or CAP_SYS_NICE), tried in a child."""
+    probe = subprocess.run([sys.executable, "-c", "import os; os.setpriority(os.PRIO_PROCESS, 0, -20)"],
+                           capture_output=True)
+    return probe.returncode == 0
