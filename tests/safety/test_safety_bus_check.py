@@ -102,7 +102,7 @@ def test_bus_check_passes_on_the_sims_bus(tmp_path):
     ("wrong_names", 1000, "joint names", "missing ['left_hip_yaw'"),
     ("zero_quat", 1000, "imu orientation", "norm 0.000"),
     ("nan_imu", 1000, "accelerometer", "imu_accel is not finite"),
-    ("none", 300, "rate", "300.0 Hz on the robot's clock"),
+    ("none", 300, "rate", r"(\d+\.\d) Hz on the robot's clock"),
 ])
 def test_bus_check_fails_naming_the_reason(tmp_path, fault, rate, check, detail):
     url = fresh_url()
@@ -113,7 +113,11 @@ def test_bus_check_fails_naming_the_reason(tmp_path, fault, rate, check, detail)
     lines = result.stdout.splitlines()
     assert lines[-1] == f"FAIL: {check}", result.stdout
     row = next(line for line in lines if line.strip().startswith(f"FAIL  {check}"))
-    assert detail in row, row
+    if check == "rate":  # the rate it names is the driver's, which a loaded machine makes 29x-30x Hz
+        named = re.search(detail, row)
+        assert named and float(named.group(1)) == pytest.approx(rate, rel=0.03), row
+    else:
+        assert detail in row, row
 
 
 def test_bus_check_without_any_robot_state_fails(tmp_path):

@@ -14,8 +14,9 @@ pytestmark = [pytest.mark.integration, pytest.mark.exclusive]  # real time needs
 
 
 def test_sim_time_tracks_wall_time_within_2_percent(tmp_path):
-    """Over 10 s after start-up, the sim's own heartbeats (sim utime and the wall clock
-    they were sent at) advance at the same rate within 2 %."""
+    """Over 10 s after start-up, the sim's own heartbeats (sim utime and the wall clock they
+    were sent at) advance at the same rate within 2 %, once the time the sim says it dropped
+    (machine stalls beyond its catch-up limit) is counted."""
     url = fresh_url()
     listener = Listener(url, (channels.HEARTBEAT,))
     log_path = tmp_path / "sim.log"
@@ -28,5 +29,11 @@ def test_sim_time_tracks_wall_time_within_2_percent(tmp_path):
     sim_s = (last.utime - first.utime) * 1e-6
     wall_s = (last.wall_utime - first.wall_utime) * 1e-6
     log = log_path.read_text()
-    assert abs(sim_s / wall_s - 1.0) < 0.02, (sim_s, wall_s, log)
-    assert re.search(r"overruns \d+, dropped [\d.]+ s", log), log
+    counts = re.search(r"overruns \d+, dropped ([\d.]+) s", log)
+    assert counts, log
+    # A stall of the whole machine (seen here: 75-280 ms, every process silent) is more than the
+    # sim may catch up on (realtime.max_catchup_ticks): it skips that time and reports it as
+    # dropped. The pacing itself must account for every wall second: sim + dropped = wall.
+    dropped_s = float(counts.group(1))
+    assert abs((sim_s + dropped_s) / wall_s - 1.0) < 0.02, (sim_s, dropped_s, wall_s, log)
+    assert dropped_s < 0.5, log  # and stalls are rare
