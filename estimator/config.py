@@ -54,6 +54,13 @@ class ContactConfig:
     # our assumption for a stiff sole); it drops to 0 at once at lift-off.
     touchdown_ramp_time: float = 0.03  # s
     min_weight: float = 1e-6  # R / w is capped at R / min_weight for feet in swing
+    # Track each foot's centre of pressure (from the sole wrench; held while Fz < force_off)
+    # instead of the sole origin: a foot that tilts about an edge (heel strike, toe-off, a CoP
+    # pushed to the edge into a soft contact) turns about its CoP, while the sole origin moves by
+    # up to half a foot length × the tilt. Measured, real stack, 20 s at 0.5 m/s: horizontal
+    # drift 1.0 cm / 9.2 m (0.11 %) vs 2.2 cm (0.24 %) with the sole origin, vertical rms 1.7 vs
+    # 2.4 cm.
+    track_cop: bool = True
 
     def __post_init__(self) -> None:
         check(self.force_on > self.force_off >= 0.0, "contact.force_on",

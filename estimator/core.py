@@ -32,7 +32,7 @@ from estimator.imu import StandstillBias, base_from_imu_point, lever_arm_varianc
 from estimator.inputs import BadInput, Sample, read_robot_state
 from estimator.kalman import P_FOOT, Z_VEL, LeggedKF, acceleration_covariance, diagonal_blocks, \
     measurement_noise, skew
-from estimator.kinematics import LegKinematics
+from estimator.kinematics import LegKinematics, cop_in_sole
 from estimator.output import Snapshot, build_estimate
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
@@ -126,6 +126,8 @@ class Estimator:
         self._nis = {s: 0.0 for s in SIDES}
         self._qd = None
         self._a_prev = None
+        self._c_in_sole = [np.zeros(3), np.zeros(3)]  # m, the tracked point of each foot, sole frame
+        self._R_base_sole = np.tile(np.eye(3), (2, 1, 1))  # of the last measurement_model() call
         self._R = np.zeros((12, 12))  # nominal measurement covariance, refilled in place each tick
         self._R_blocks = diagonal_blocks(self._R)
         self._last: lcmtypes.state_estimate_t | None = None
@@ -177,10 +179,22 @@ class Estimator:
         Sigma_a = acceleration_covariance(u - self.g_in_world, v["accel"], v["ahrs"],
                                           v["accel_unmodelled"], dt)
         self._kf.predict(u, dt, Sigma_a, q_foot)
+        if self.config.contact.track_cop:
+            self._move_contact_points(s, f.R_world_base)
         z = self.measurement_model(s.q, qd, f.omega_in_base, f.R_world_base, dt)
         self._gate_slips(z, contacts, dt)
         self._kf.update(z, self._weighted_R(contacts))
         return f
+
+    def _move_contact_points(self, s: Sample, R_world_base: np.ndarray) -> None:
+        """Track each foot's CoP c: its foot state moves to the new material point of the rigid
+        foot, p_i += R_world_base R_base_sole (c_new − c_old), exactly (no added uncertainty)."""
+        cfg, box = self.config.contact, self.kinematics.sole_box
+        for i, (side, fz) in enumerate(zip(SIDES, s.fz)):
+            c = cop_in_sole(fz, s.tau_xy[i], box[i], cfg.force_off, self._c_in_sole[i])
+            if c is not self._c_in_sole[i]:  # a new CoP (an unloaded foot keeps its point)
+                self._kf.move_foot(side, R_world_base @ (self._R_base_sole[i] @ (c - self._c_in_sole[i])))
+                self._c_in_sole[i] = c
 
     def _snapshot(self, s: Sample, f: Frame) -> Snapshot:
         """The base origin from the IMU point (estimator/imu.py) and what the estimate reports."""
@@ -212,7 +226,8 @@ class Estimator:
         """z (12) in MEASUREMENT_NAMES order from joint angles/velocities [rad, rad/s], the
         bias-corrected ω_base_in_base [rad/s] and R_world_base; fills `self.R_nominal` with its
         covariance before contact weights. ρ = r_sole_in_base − r_imu_in_base, rows [left, right]."""
-        legs = self.kinematics.legs(q)
+        legs = self.kinematics.contact_points(q, self._c_in_sole)
+        self._R_base_sole = legs.R_base_sole
         rho = legs.r_sole_in_base - self.r_imu_in_base
         RJ = R_world_base @ legs.J_leg
         z_kin = rho @ R_world_base.T

@@ -26,6 +26,7 @@ class Sample:
     omega_gyro: np.ndarray  # rad/s, IMU frame, raw (bias not removed)
     f_imu: np.ndarray  # m/s^2, specific force in the IMU frame, raw
     fz: tuple[float, float]  # N, [left, right] sole normal force
+    tau_xy: np.ndarray  # N m, (2, 2) [left, right] sole torques about the sole origin, sole x, y axes
 
 
 def read_robot_state(msg, joint_names: list[str]) -> Sample:
@@ -40,12 +41,13 @@ def read_robot_state(msg, joint_names: list[str]) -> Sample:
             or len(msg.wrench_left_in_sole) != 6 or len(msg.wrench_right_in_sole) != 6):
         raise BadInput("IMU or wrench array has the wrong size")
     joints = np.array((msg.q, msg.qd), dtype=float)
-    imu = np.array((*msg.imu_quat_wxyz, *msg.imu_gyro, *msg.imu_accel,
-                    msg.wrench_left_in_sole[2], msg.wrench_right_in_sole[2]), dtype=float)
+    wl, wr = msg.wrench_left_in_sole, msg.wrench_right_in_sole
+    imu = np.array((*msg.imu_quat_wxyz, *msg.imu_gyro, *msg.imu_accel, wl[2], wr[2],
+                    wl[3], wl[4], wr[3], wr[4]), dtype=float)
     if not (np.isfinite(joints).all() and np.isfinite(imu).all()):
         raise BadInput("non-finite value in ROBOT_STATE")
     norm = math.sqrt(imu[0] ** 2 + imu[1] ** 2 + imu[2] ** 2 + imu[3] ** 2)
     if abs(norm - 1.0) > 1e-2:
         raise BadInput(f"imu_quat_wxyz has norm {norm:.4f}")
     return Sample(int(msg.utime), joints[0], joints[1], tuple(imu[0:4] / norm),
-                  imu[4:7], imu[7:10], (float(imu[10]), float(imu[11])))
+                  imu[4:7], imu[7:10], (float(imu[10]), float(imu[11])), imu[12:16].reshape(2, 2))

@@ -164,6 +164,10 @@ class LeggedKF:
     def P(self) -> np.ndarray:
         return self.kf.P
 
+    def move_foot(self, side: str, delta_in_world: np.ndarray) -> None:
+        """p_side += δ [m]: the foot state now tracks another point of the same rigid foot."""
+        self.kf.x[P_FOOT[side]] += delta_in_world
+
     def predict(self, u: np.ndarray, dt: float, Sigma_a: np.ndarray, q_foot: dict[str, float]) -> None:
         if dt != self._dt:  # F and B only depend on dt, which is constant at a fixed rate
             fill_transition(self.kf.F, self.kf.B, dt)
