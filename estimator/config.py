@@ -59,8 +59,10 @@ class ContactConfig:
     # pushed to the edge into a soft contact) turns about its CoP, while the sole origin moves by
     # up to half a foot length × the tilt. Measured, real stack, 20 s at 0.5 m/s: horizontal
     # drift 1.0 cm / 9.2 m (0.11 %) vs 2.2 cm (0.24 %) with the sole origin, vertical rms 1.7 vs
-    # 2.4 cm.
-    track_cop: bool = True
+    # 2.4 cm. Off by default for now: with it on, the walk with four 30 N s pushes (the 270° one
+    # is at the measured limit, 30-35 N s) falls at 17.6 s; its estimate errors were as small
+    # as without (mm/s), the gait had drifted to a worse phase for that push.
+    track_cop: bool = False
 
     def __post_init__(self) -> None:
         check(self.force_on > self.force_off >= 0.0, "contact.force_on",

@@ -225,9 +225,13 @@ class Estimator:
     def measurement_model(self, q, qd, omega_in_base, R_world_base, dt: float) -> np.ndarray:
         """z (12) in MEASUREMENT_NAMES order from joint angles/velocities [rad, rad/s], the
         bias-corrected ω_base_in_base [rad/s] and R_world_base; fills `self.R_nominal` with its
-        covariance before contact weights. ρ = r_sole_in_base − r_imu_in_base, rows [left, right]."""
-        legs = self.kinematics.contact_points(q, self._c_in_sole)
-        self._R_base_sole = legs.R_base_sole
+        covariance before contact weights. ρ = r_c_in_base − r_imu_in_base, rows [left, right], c the
+        tracked point of each foot (its CoP with contact.track_cop, else the sole origin)."""
+        if self.config.contact.track_cop:
+            legs = self.kinematics.contact_points(q, self._c_in_sole)
+            self._R_base_sole = legs.R_base_sole
+        else:
+            legs = self.kinematics.legs(q)
         rho = legs.r_sole_in_base - self.r_imu_in_base
         RJ = R_world_base @ legs.J_leg
         z_kin = rho @ R_world_base.T
