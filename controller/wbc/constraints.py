@@ -3,9 +3,12 @@
 Floating-base dynamics (equality):  M_u q̈ + h_u = Σ J_{c,u}ᵀ f       (the 6 unactuated rows)
 Torques (inequality):             τ = M_a q̈ + h_a − J_{c,a}ᵀ f,  −τ_max ≤ τ ≤ τ_max
 Friction pyramid:                 |f_x| ≤ μ f_z,  |f_y| ≤ μ f_z   (flat ground, world axes)
-Normal force bounds:              0 ≤ f_z ≤ f_z,max  (ramps at switches; a swinging foot has no f)
-Stance foot (loaded feet):        J q̈ + J̇v = a_des, a_des = −K_p e − K_d ė (drift feedback)
-Joint limits:                     q + q̇ h + ½ q̈ h² inside the range over a short horizon h
+Normal force bounds (bound):      0 ≤ f_z ≤ f_z,max  (ramps at switches; a swinging foot has no f)
+Stance foot (equality):           J q̈ + J̇v = a_des, a_des = −K_p e − K_d ė (drift feedback)
+Joint limits (bound):             q + q̇ h + ½ q̈ h² inside the range over a short horizon h
+
+Bounds on single variables are `Bound`s (proxsuite box constraints), not matrix rows: the dense
+solver then factorises 45 inequality rows instead of 110 in double support.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from functools import lru_cache
 import numpy as np
 
 from controller.wbc.layout import Layout
-from controller.wbc.qp_types import INF, Equality, Inequality
+from controller.wbc.qp_types import INF, Bound, Equality, Inequality
 
 
 def dynamics(layout: Layout, M: np.ndarray, h: np.ndarray, Jc: np.ndarray) -> Equality:
@@ -48,30 +51,31 @@ def friction_pyramid(layout: Layout, mu: float) -> Inequality:
     return Inequality(C, np.full(4 * k, -INF), np.zeros(4 * k), layout.forces)
 
 
-def normal_force_bounds(layout: Layout, fz_max: np.ndarray) -> Inequality:
-    """0 ≤ f_z,i ≤ f_z,max,i for every corner (f_z,max ramps a foot's load at contact switches)."""
-    return Inequality(_normal_force_rows(layout), np.zeros(layout.num_corners), np.asarray(fz_max, dtype=float),
-                      layout.forces)
+def normal_force_bounds(layout: Layout, fz_max: np.ndarray) -> Bound:
+    """0 ≤ f_z,i ≤ f_z,max,i for every corner (f_z,max ramps a foot's load at contact switches);
+    f_x, f_y are left to the friction pyramid."""
+    lower, upper = _force_bound_template(layout)
+    lower, upper = lower.copy(), upper.copy()
+    upper[2::3] = fz_max
+    return Bound(lower, upper, layout.forces)
 
 
 @lru_cache(maxsize=None)
-def _normal_force_rows(layout: Layout) -> np.ndarray:
-    """The rows picking each corner's f_z out of the forces (constant per layout, read-only)."""
-    k = layout.num_corners
-    C = np.zeros((k, 3 * k))
-    C[np.arange(k), 3 * np.arange(k) + 2] = 1.0
-    C.flags.writeable = False
-    return C
+def _force_bound_template(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """(l, u) over the forces with f_x, f_y free and 0 ≤ f_z ≤ 0 (read-only; copied per tick)."""
+    lower = np.tile([-INF, -INF, 0.0], layout.num_corners)
+    upper = np.tile([INF, INF, 0.0], layout.num_corners)
+    lower.flags.writeable = upper.flags.writeable = False
+    return lower, upper
 
 
-def stance_foot(layout: Layout, J: np.ndarray, Jdot_v: np.ndarray, a_desired: np.ndarray) -> Inequality:
-    """Six rows J q̈ = a_des − J̇v on q̈ (l = u: enforced; only loaded feet have them)."""
-    rhs = a_desired - Jdot_v
-    return Inequality(J, rhs, rhs.copy(), layout.qdd)
+def stance_foot(layout: Layout, J: np.ndarray, Jdot_v: np.ndarray, a_desired: np.ndarray) -> Equality:
+    """Six rows J q̈ = a_des − J̇v on q̈ (only loaded feet have them)."""
+    return Equality(J, a_desired - Jdot_v, layout.qdd)
 
 
 def joint_limits(layout: Layout, q: np.ndarray, qd: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,
-                 horizon: float, qdd_max: float) -> Inequality:
+                 horizon: float, qdd_max: float) -> Bound:
     """Joint accelerations that keep every joint inside [q_min, q_max] over `horizon` [s]:
     q + q̇ h + ½ q̈ h² ∈ [q_min, q_max]  ⇒  2 (q_min − q − q̇ h)/h² ≤ q̈ ≤ 2 (q_max − q − q̇ h)/h²,
     relaxed to ±qdd_max so a joint already past a limit is pushed back, never infeasible."""
@@ -82,4 +86,4 @@ def joint_limits(layout: Layout, q: np.ndarray, qd: np.ndarray, q_min: np.ndarra
     upper = 2.0 * (q_max - q - step) / h2
     lower = np.minimum(np.minimum(np.maximum(lower, -qdd_max), qdd_max), upper - 1e-6)
     upper = np.maximum(np.minimum(np.maximum(upper, -qdd_max), qdd_max), lower + 1e-6)
-    return Inequality(np.eye(n), lower, upper, slice(6, 6 + n))
+    return Bound(lower, upper, slice(layout.nv - n, layout.nv))

@@ -3,9 +3,10 @@
 Decision variables x = [q̈ (nv), f (3 per sole corner, world frame)]. Every piece names the
 contiguous block `at` of x it acts on (a slice, all of x by default), so a task on q̈ carries
 only its q̈ columns. Costs are `Objective` (½ yᵀ H y + cᵀ y) or `Residual` (½ ‖J y − r‖²_W, a
-task in least-squares form); constraints are `Equality` (A y = b) and `Inequality`
-(l ≤ C y ≤ u). `assemble` sums the costs and stacks the constraints into a `QPProblem` that
-tests can inspect and the solver solves (DESIGN §5, STYLE "The QP as values").
+task in least-squares form); constraints are `Equality` (A y = b), `Inequality`
+(l ≤ C y ≤ u) and `Bound` (l ≤ y ≤ u, proxsuite's box constraints: no matrix rows).
+`assemble` sums the costs and stacks the constraints into a `QPProblem` that tests can inspect
+and the solver solves (DESIGN §5, STYLE "The QP as values").
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class Equality(NamedTuple):
 
 
 class Inequality(NamedTuple):
-    """l ≤ C y ≤ u over y = x[at] (rows with l = u are equalities that ±INF switches off)."""
+    """l ≤ C y ≤ u over y = x[at]."""
 
     C: np.ndarray
     l: np.ndarray
@@ -52,8 +53,16 @@ class Inequality(NamedTuple):
     at: slice = ALL
 
 
+class Bound(NamedTuple):
+    """l ≤ y ≤ u over y = x[at], elementwise (±INF: unbounded)."""
+
+    l: np.ndarray
+    u: np.ndarray
+    at: slice = ALL
+
+
 class QPProblem(NamedTuple):
-    """min ½ xᵀ H x + gᵀ x  s.t.  A x = b,  l ≤ C x ≤ u,  lb ≤ x ≤ ub (None: no bounds).
+    """min ½ xᵀ H x + gᵀ x  s.t.  A x = b,  l ≤ C x ≤ u,  lb ≤ x ≤ ub (±INF where unbounded).
 
     A fresh value every tick: nothing in it is reused or overwritten by the next build."""
 
@@ -64,17 +73,21 @@ class QPProblem(NamedTuple):
     C: np.ndarray
     l: np.ndarray
     u: np.ndarray
-    lb: np.ndarray | None
-    ub: np.ndarray | None
+    lb: np.ndarray
+    ub: np.ndarray
 
 
 def assemble(n: int, costs: Sequence[Objective | Residual], equalities: Sequence[Equality],
-             inequalities: Sequence[Inequality]) -> QPProblem:
-    """Sum the costs over x ∈ ℝⁿ and stack the constraints (rows in the order given)."""
+             inequalities: Sequence[Inequality], bounds: Sequence[Bound] = ()) -> QPProblem:
+    """Sum the costs over x ∈ ℝⁿ, stack the constraints (rows in the order given) and write
+    the bounds at their blocks (a later bound on the same variable replaces an earlier one)."""
     H, g = sum_costs(n, costs)
-    A, b = _stack(n, equalities)
-    C, l, u = _stack(n, inequalities)
-    return QPProblem(H, g, A, b, C, l, u, None, None)
+    A, b = _stack(n, equalities, 1)
+    C, l, u = _stack(n, inequalities, 2)
+    lb, ub = np.full(n, -INF), np.full(n, INF)
+    for bound in bounds:
+        lb[bound.at], ub[bound.at] = bound.l, bound.u
+    return QPProblem(H, g, A, b, C, l, u, lb, ub)
 
 
 def sum_costs(n: int, costs: Sequence[Objective | Residual]) -> tuple[np.ndarray, np.ndarray]:
@@ -117,12 +130,15 @@ def add_residuals(H: np.ndarray, g: np.ndarray, group: Sequence[Residual]) -> No
     g[at] -= WJ.T @ r
 
 
-def _stack(n: int, pieces: Sequence[Equality] | Sequence[Inequality]) -> tuple[np.ndarray, ...]:
-    """Matrix rows written at each piece's column block, vectors concatenated."""
+def _stack(n: int, pieces: Sequence[Equality] | Sequence[Inequality], vectors: int) -> tuple[np.ndarray, ...]:
+    """Matrix rows written at each piece's column block, its `vectors` vectors (b; or l, u)
+    concatenated; no pieces: no rows."""
     sizes = [len(p[1]) for p in pieces]
     matrix = np.zeros((sum(sizes), n))
     start = 0
     for p, size in zip(pieces, sizes):
         matrix[start:start + size, p.at] = p[0]
         start += size
-    return (matrix, *[np.concatenate([p[i] for p in pieces]) for i in range(1, len(pieces[0]) - 1)])
+    if not pieces:
+        return (matrix, *[np.zeros(0)] * vectors)
+    return (matrix, *[np.concatenate([p[1 + i] for p in pieces]) for i in range(vectors)])

@@ -65,7 +65,7 @@ class WarmStartedQP:
         self.initialised = False
 
     def _new_qp(self):
-        qp = proxsuite.proxqp.dense.QP(*self.shape)
+        qp = proxsuite.proxqp.dense.QP(*self.shape, True)  # with box constraints lb ≤ x ≤ ub
         qp.settings.eps_abs = self.settings.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.settings.max_iter
@@ -75,35 +75,44 @@ class WarmStartedQP:
         return qp
 
     def solve(self, problem: QPProblem) -> QPSolution:
+        """Warm-started if the last solve succeeded, else (or if the warm solve fails) cold."""
         start = time.perf_counter()
         status = QPStatus.SOLVED
+        x = None
         if self.initialised:
-            self.qp.update(*problem[:7])
+            self.qp.update(*problem)
             self.qp.solve()
-            if not self._usable():
-                status = QPStatus.SOLVED_COLD
-                self._solve_cold(problem)
-        else:
-            self._solve_cold(problem)
+            x = self._usable_x()
+            status = QPStatus.SOLVED if x is not None else QPStatus.SOLVED_COLD
+        if x is None:
+            x = self._solve_cold(problem)
         elapsed_ms = (time.perf_counter() - start) * 1e3
-        return QPSolution(self.qp.results.x.copy(), status, int(self.qp.results.info.iter), elapsed_ms)
+        return QPSolution(x, status, int(self.qp.results.info.iter), elapsed_ms)
 
-    def _solve_cold(self, p: QPProblem) -> None:
+    def _solve_cold(self, p: QPProblem) -> np.ndarray:
         """A fresh QP from the equality-constrained guess; raises QPFailed if that fails too."""
         self.qp = self._new_qp()
-        self.qp.init(*p[:7])
+        self.qp.init(*p)
         self.qp.solve()
-        if not self._usable():
+        x = self._usable_x()
+        if x is None:
             self.initialised = False
             raise QPFailed(f"proxsuite: {self.qp.results.info.status.name}, "
                            f"primal residual {self.qp.results.info.pri_res:.2e}")
         self.qp.settings.initial_guess = _Guess.WARM_START_WITH_PREVIOUS_RESULT
         self.initialised = True
+        return x
 
-    def _usable(self) -> bool:
-        info = self.qp.results.info
-        if not np.isfinite(self.qp.results.x).all():
-            return False
-        if info.status == _Output.PROXQP_SOLVED:
-            return True
-        return info.status == _Output.PROXQP_MAX_ITER_REACHED and info.pri_res < self.settings.max_primal_residual
+    def _usable_x(self) -> np.ndarray | None:
+        """A copy of the solution if it is finite and solved (or iteration-capped with a primal
+        residual below max_primal_residual), else None."""
+        results = self.qp.results
+        x = results.x.copy()
+        if not np.isfinite(x).all():
+            return None
+        info = results.info
+        status = info.status
+        if status == _Output.PROXQP_SOLVED or (
+                status == _Output.PROXQP_MAX_ITER_REACHED and info.pri_res < self.settings.max_primal_residual):
+            return x
+        return None

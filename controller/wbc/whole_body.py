@@ -106,7 +106,9 @@ class WholeBodyController:
             i = robot.joint_v_index(robot.files.config.legs[side].knee_joint) - 6
             self.q_min[i] = max(self.q_min[i], config.knee_min_angle)
         self.friction = {c: K.friction_pyramid(L, config.friction_mu) for c, L in self.layouts.items()}
-        self.qps = {c: WarmStartedQP(L.n, 6, 6 * len(c) + 5 * L.num_corners + 2 * robot.num_joints, config.solver)
+        # equalities: floating base (6) + 6 per loaded foot; inequalities: 4 friction rows per corner
+        # and one torque row per joint; joint limits and normal forces are bounds
+        self.qps = {c: WarmStartedQP(L.n, 6 + 6 * len(c), 4 * L.num_corners + robot.num_joints, config.solver)
                     for c, L in self.layouts.items()}
         # where each layout's force variables sit among all corners' forces (both feet, 3 per corner)
         self.force_index = {c: np.concatenate([np.arange(3 * k * SIDES.index(s), 3 * k * (SIDES.index(s) + 1))
@@ -128,13 +130,13 @@ class WholeBodyController:
         p_corners, Jc = self.corner_jacobians(terms, contacts)
         self._built = (contacts, Jc)
         fz_max = np.array([refs.load_fraction[s] * c.fz_max_per_corner for s in contacts]).repeat(L.corners_per_foot)
-        inequalities = [self.stance_rows(terms, refs, s, L) for s in contacts]
-        inequalities += [K.normal_force_bounds(L, fz_max), self.friction[contacts],
-                         K.torque_limits(L, terms.M, terms.h, Jc, self.tau_max),
-                         K.joint_limits(L, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
-                                        c.joint_limit_horizon, c.joint_limit_qdd_max)]
-        return assemble(L.n, self.objectives(terms, refs, L, p_corners),
-                        [K.dynamics(L, terms.M, terms.h, Jc)], inequalities)
+        equalities = [K.dynamics(L, terms.M, terms.h, Jc)]
+        equalities += [self.stance_rows(terms, refs, s, L) for s in contacts]
+        inequalities = [self.friction[contacts], K.torque_limits(L, terms.M, terms.h, Jc, self.tau_max)]
+        bounds = [K.normal_force_bounds(L, fz_max),
+                  K.joint_limits(L, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
+                                 c.joint_limit_horizon, c.joint_limit_qdd_max)]
+        return assemble(L.n, self.objectives(terms, refs, L, p_corners), equalities, inequalities, bounds)
 
     def stance_rows(self, terms: RigidBodyTerms, refs: WbcReferences, side: str, layout: Layout):
         """a_des = −K_d twist + K_p [p_hold − p; log(R_hold Rᵀ)]: the drift feedback of a stance foot."""

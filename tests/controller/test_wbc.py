@@ -182,10 +182,10 @@ def test_poisoned_warm_start_is_retried_cold(robot):
 
 def test_an_infeasible_problem_raises_and_the_next_one_solves_cold(robot):
     s = Solved(robot, "standing")
-    l = s.problem.l.copy()
-    l[12:20] = 1e4  # every corner's f_z ≥ 10 kN while f_z ≤ 2 kN: no solution
+    lb = s.problem.lb.copy()
+    lb[robot.nv + 2::3] = 1e4  # every corner's f_z ≥ 10 kN while f_z ≤ 2 kN: no solution
     with pytest.raises(QPFailed):
-        s.wbc.solve(s.terms, s.problem._replace(l=l))
+        s.wbc.solve(s.terms, s.problem._replace(lb=lb))
     assert not s.wbc.qps[SIDES].initialised
     assert s.wbc.solve(s.terms, s.problem).solution.status == QPStatus.SOLVED
 
@@ -229,14 +229,28 @@ def test_core_holds_then_damps_when_the_qp_fails(robot, monkeypatch):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_only_loaded_feet_have_force_variables(robot, solved, name):
-    """x = [q̈, f of the loaded feet]: a swinging foot adds no variables and no rows (6 stance
-    rows, 5 force rows per corner, torque and joint-limit rows per joint)."""
+    """x = [q̈, f of the loaded feet]: a swinging foot adds no variables and no rows (6
+    floating-base and 6 stance equality rows per loaded foot; 4 friction rows per corner and a
+    torque row per joint; joint limits and normal forces as bounds on x)."""
     s = solved[name]
     loaded = [side for side in SIDES if s.scenario.refs.load_fraction[side] > 0]
     k, nj = s.wbc.layout.corners_per_foot, robot.num_joints
-    assert s.problem.H.shape == (robot.nv + 3 * k * len(loaded),) * 2
-    assert len(s.problem.l) == 6 * len(loaded) + 5 * k * len(loaded) + 2 * nj
+    n = robot.nv + 3 * k * len(loaded)
+    assert s.problem.H.shape == (n, n)
+    assert s.problem.A.shape == (6 + 6 * len(loaded), n)
+    assert s.problem.C.shape == (4 * k * len(loaded) + nj, n)
+    assert s.problem.lb.shape == s.problem.ub.shape == (n,)
     assert s.out.forces.shape == (k * len(SIDES), 3)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_solution_keeps_the_joint_limit_bounds_and_the_stance_equalities(solved, name):
+    """lb ≤ x ≤ ub (joint-limit accelerations, 0 ≤ f_z ≤ f_z,max) and A x = b to tolerance."""
+    s = solved[name]
+    x, p = s.out.solution.x, s.problem
+    assert np.all(x >= p.lb - s.eps) and np.all(x <= p.ub + s.eps)
+    assert np.all(p.lb[s.wbc.joints] > -1e3) and np.all(p.ub[s.wbc.joints] < 1e3)  # every joint is bounded
+    assert np.abs(p.A @ x - p.b).max() <= s.eps
 
 
 def test_no_loaded_foot_is_a_qp_failure_not_a_crash(robot):

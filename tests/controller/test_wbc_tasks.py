@@ -17,7 +17,7 @@ from controller.status import forces_cop
 from controller.wbc import tasks as T
 from controller.wbc.constraints import normal_force_bounds
 from controller.wbc.kinematics import RigidBodyTerms
-from controller.wbc.qp_types import Equality, Inequality, Objective, Residual, assemble, sum_costs
+from controller.wbc.qp_types import INF, Bound, Equality, Inequality, Objective, Residual, assemble, sum_costs
 from controller.wbc.references import ComReference, FrameReference
 from controller.wbc.solver import SolverSettings, WarmStartedQP
 from controller.wbc.whole_body import WholeBodyController
@@ -230,8 +230,8 @@ def cop_problem(robot, sides, r_des):
     E[0, 2::3] = loaded
     problem = assemble(L.n, [T.cop_task(L, sides, ours, r_des, 1.0), T.regularization(L, 1e-9, 1e-9)],
                        [Equality(E, np.array([terms.mass * 9.81]), L.forces)],
-                       [normal_force_bounds(L, 2000.0 * loaded)])
-    x = WarmStartedQP(L.n, 1, L.num_corners, SolverSettings(eps_abs=1e-9)).solve(problem).x
+                       [], [normal_force_bounds(L, 2000.0 * loaded)])
+    x = WarmStartedQP(L.n, 1, 0, SolverSettings(eps_abs=1e-9)).solve(problem).x
     return ours, x[L.forces].reshape(-1, 3), loaded
 
 
@@ -289,3 +289,14 @@ def test_assemble_writes_each_constraint_at_its_rows_and_columns():
     np.testing.assert_array_equal(problem.l, [-1, -1, 0])
     np.testing.assert_array_equal(problem.u, [1, 1, 9])
     np.testing.assert_array_equal(problem.b, [4])
+    np.testing.assert_array_equal(problem.lb, [-INF] * 5)  # no bounds: every variable free
+    np.testing.assert_array_equal(problem.ub, [INF] * 5)
+
+
+def test_assemble_writes_each_bound_at_its_block_and_leaves_the_rest_free():
+    costs = [Objective(np.ones(4), np.zeros(4))]
+    problem = assemble(4, costs, [Equality(np.ones((1, 4)), np.zeros(1))],
+                       [Inequality(np.ones((1, 4)), [-1.0], [1.0])],
+                       [Bound(np.array([-2.0, 0.0]), np.array([2.0, 5.0]), slice(1, 3))])
+    np.testing.assert_array_equal(problem.lb, [-INF, -2, 0, -INF])
+    np.testing.assert_array_equal(problem.ub, [INF, 2, 5, INF])
