@@ -51,10 +51,21 @@ class LegLengthConfig:
     # l̈_cl, m/s² (applied as −l̈_cl). The paper's collapse offsets the rise of toe-off; with flat
     # stance feet it only adds CoM fall speed at touchdown (a collision loss), so it is small here.
     collapse_accel: float = 0.3
-    beta: float = 0.8  # fraction of stance time after which the leg collapses
+    beta: float = 1.0  # fraction of stance time after which the leg collapses (1: it never does)
     straighten_distance: float = 0.0  # m, CoM behind the stance foot at which straightening starts (0: mid-stance)
-    kp: float = 200.0  # 1/s², length hold
+    kp: float = 200.0  # 1/s², length hold (l_max, collapse speed limit; HOLD when walking fast)
     kd: float = 30.0  # 1/s
+    # HOLD after touchdown. The new stance leg lands shortening at ~0.4 m/s (0.7 m/s walk), so
+    # the hold's damping alone asks l̈ ≈ kd · 0.4 m/s: with kd = 30 that was +14 m/s², the
+    # ~1.3 g peak of the CoM height acceleration (20 ms bins) just after every touchdown; and the
+    # collapse (β = 0.8) added fall speed before it. A soft HOLD and no collapse (β = 1):
+    # 1.32 -> 0.46 g at 0.7 m/s (0.5 m/s: 0.71 -> 0.40, 1.0 m/s: 1.65 -> 0.72; in-process
+    # truth-state runs, 6-14 s). Fast walking lands falling at up to 1 m/s and needs the stiff
+    # hold (soft, 1.4 m/s fell at 11 s), so HOLD's gains go linearly from touchdown_kp/kd to
+    # kp/kd, and β from beta to fast_beta, over fast_l_max_speeds, fixed per stance at touchdown.
+    touchdown_kp: float = 40.0  # 1/s²
+    touchdown_kd: float = 12.0  # 1/s
+    fast_beta: float = 0.8
     max_speed: float = 0.3  # m/s, |l̇| limit while straightening/collapsing
 
     def __post_init__(self) -> None:
@@ -63,7 +74,10 @@ class LegLengthConfig:
               "must be in (0.5, l_max_fraction]")
         check(0.0 <= self.fast_l_max_speeds[0] < self.fast_l_max_speeds[1], "leg_length.fast_l_max_speeds",
               "must be two increasing speeds >= 0")
-        check(0.0 < self.beta <= 1.0, "leg_length.beta", "must be in (0, 1]")
+        check(0.0 < self.beta <= 1.0 and 0.0 < self.fast_beta <= 1.0, "leg_length.beta",
+              "beta and fast_beta must be in (0, 1]")
+        check(min(self.kp, self.kd, self.touchdown_kp, self.touchdown_kd) > 0, "leg_length.kp",
+              "the hold gains must be > 0")
         check(self.straighten_accel > 0 and self.collapse_accel >= 0, "leg_length.*_accel",
               "must be positive")
 
@@ -119,6 +133,7 @@ class LegLengthController:
         self.phase = Phase.HOLD
         self.l0 = self.l_max
         self.l_ddot_str = config.straighten_accel
+        self.kp, self.kd, self.beta = config.touchdown_kp, config.touchdown_kd, config.beta  # HOLD's
 
     def l_max_for(self, vx: float) -> float:
         """l_max of a stance at commanded forward speed |vx| [m] (see LegLengthConfig)."""
@@ -126,9 +141,14 @@ class LegLengthController:
         return by_speed(vx, c.fast_l_max_speeds, c.l_max_fraction, c.fast_l_max_fraction) * self.full_length
 
     def touchdown(self, l_at_touchdown: float, vx: float = 0.0) -> None:
-        """Start a stance phase: HOLD at the touchdown length l₀, l_max set for the speed |vx|."""
+        """Start a stance phase: HOLD at the touchdown length l₀; l_max, HOLD's gains and β set
+        for the speed |vx|."""
+        c = self.config
         self.phase = Phase.HOLD
         self.l_max = self.l_max_for(vx)
+        self.kp = by_speed(vx, c.fast_l_max_speeds, c.touchdown_kp, c.kp)
+        self.kd = by_speed(vx, c.fast_l_max_speeds, c.touchdown_kd, c.kd)
+        self.beta = by_speed(vx, c.fast_l_max_speeds, c.beta, c.fast_beta)
         self.l0 = min(l_at_touchdown, self.l_max)
 
     def update(self, t_stance: float, T_stance: float, x_com_to_foot: float,
@@ -139,13 +159,13 @@ class LegLengthController:
         the CoM is behind the foot).
         """
         c = self.config
-        if self.phase is not Phase.COLLAPSE and t_stance >= c.beta * T_stance:
+        if self.phase is not Phase.COLLAPSE and t_stance >= self.beta * T_stance:
             self.phase = Phase.COLLAPSE
         elif self.phase is Phase.HOLD and x_com_to_foot >= -c.straighten_distance:
             self.phase = Phase.STRAIGHTEN
-            self.l_ddot_str = self.straighten_accel_for(l, max(c.beta * T_stance - t_stance, 0.05))
+            self.l_ddot_str = self.straighten_accel_for(l, max(self.beta * T_stance - t_stance, 0.05))
         if self.phase is Phase.HOLD:
-            return c.kp * (self.l0 - l) - c.kd * l_dot
+            return self.kp * (self.l0 - l) - self.kd * l_dot
         if self.phase is Phase.STRAIGHTEN:
             return self.straighten_accel(l, l_dot)
         return -c.collapse_accel if l_dot > -c.max_speed else -c.kd * (l_dot + c.max_speed)

@@ -30,7 +30,7 @@ def simulate(controller, x_of_t, l0, dt=0.001, T=T_STANCE):
 
 def test_hold_then_straighten_then_collapse(robot):
     legs = LegGeometry(robot)
-    cfg = LegLengthConfig()
+    cfg = LegLengthConfig(beta=0.8)  # the default β = 1 never collapses (at slow speed)
     ctl = LegLengthController(cfg, legs.full_length)
     rows = simulate(ctl, lambda t: -0.15 + 0.5 * t, l0=0.78)
     phases = [r[1] for r in rows]
@@ -48,7 +48,7 @@ def test_hold_then_straighten_then_collapse(robot):
 def test_constant_accelerations(robot, l0):
     """l̈_str is constant within the stance; with reach_l_max it is chosen at STRAIGHTEN entry
     as max(l̈_min, 2 (l_max − l)/τ²) (capped), τ the time left before COLLAPSE."""
-    cfg = LegLengthConfig()
+    cfg = LegLengthConfig(beta=0.8)
     ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
     rows = simulate(ctl, lambda t: 0.0, l0=l0)  # straighten from the start
     tau = cfg.beta * T_STANCE
@@ -105,3 +105,24 @@ def test_l_max_shortens_linearly_with_the_commanded_speed(robot):
     slow.touchdown(0.8, vx=v_hi)
     rows = simulate(slow, lambda t: 0.0, l0=0.80, T=1.5)  # simulate's touchdown: vx = 0
     assert rows[-1][3] == pytest.approx(cfg.l_max_fraction * L, abs=2e-3)  # the full l_max again
+
+
+def test_hold_gains_and_beta_stiffen_with_the_commanded_speed(robot):
+    """Soft HOLD and no collapse when slow; HOLD's gains reach kp, kd and β fast_beta over
+    fast_l_max_speeds (like l_max), fixed at each touchdown."""
+    cfg = LegLengthConfig()
+    ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
+    (v_lo, v_hi) = cfg.fast_l_max_speeds
+    ctl.touchdown(0.78, vx=0.5 * v_lo)
+    assert (ctl.kp, ctl.kd, ctl.beta) == (cfg.touchdown_kp, cfg.touchdown_kd, cfg.beta)
+    ctl.touchdown(0.78, vx=-v_hi)
+    assert (ctl.kp, ctl.kd, ctl.beta) == pytest.approx((cfg.kp, cfg.kd, cfg.fast_beta))
+    ctl.touchdown(0.78, vx=0.5 * (v_lo + v_hi))
+    assert ctl.kd == pytest.approx(0.5 * (cfg.touchdown_kd + cfg.kd))
+    # the HOLD law uses this stance's gains: l̈ = kp (l₀ − l) − kd l̇
+    assert ctl.update(0.0, 0.5, -0.2, 0.77, -0.1) == pytest.approx(ctl.kp * 0.01 + ctl.kd * 0.1)
+    # fast: the collapse starts after β T
+    T = 0.5
+    ctl.touchdown(0.78, vx=v_hi)
+    ctl.update(0.0, T, 0.0, 0.78, 0.0)
+    assert ctl.update(0.81 * T, T, 0.1, 0.78, 0.0) == -cfg.collapse_accel and ctl.phase is Phase.COLLAPSE
