@@ -40,6 +40,11 @@ class SolverSettings:
     # to proxsuite's default of 1500); it bounds a failing solve to ~5 ms instead of ~0.2 s.
     max_iter_in: int = 20
     max_primal_residual: float = 1e-3  # accept an iteration-capped result below this
+    # proxsuite's test for a primal infeasibility certificate (its default: 1e-4). At the default
+    # it declared double-support problems of a 1.4 m/s walk infeasible at primal residuals of
+    # 1e-5..5e-4, problems that solve to 1e-7 with this: every such tick was a held or damped
+    # command. A truly infeasible problem now ends at max_iter instead, and still raises.
+    eps_primal_inf: float = 1e-9
 
 
 @dataclass
@@ -70,6 +75,7 @@ class WarmStartedQP:
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.settings.max_iter
         qp.settings.max_iter_in = self.settings.max_iter_in
+        qp.settings.eps_primal_inf = self.settings.eps_primal_inf
         qp.settings.verbose = False
         qp.settings.initial_guess = _Guess.EQUALITY_CONSTRAINED_INITIAL_GUESS
         return qp
