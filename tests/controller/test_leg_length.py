@@ -30,7 +30,7 @@ def simulate(controller, x_of_t, l0, dt=0.001, T=T_STANCE):
 
 def test_hold_then_straighten_then_collapse(robot):
     legs = LegGeometry(robot)
-    cfg = LegLengthConfig(beta=0.8)  # the default β = 1 never collapses (at slow speed)
+    cfg = LegLengthConfig(beta=0.8)
     ctl = LegLengthController(cfg, legs.full_length)
     rows = simulate(ctl, lambda t: -0.15 + 0.5 * t, l0=0.78)
     phases = [r[1] for r in rows]
@@ -108,9 +108,10 @@ def test_l_max_shortens_linearly_with_the_commanded_speed(robot):
 
 
 def test_hold_gains_and_beta_stiffen_with_the_commanded_speed(robot):
-    """Soft HOLD and no collapse when slow; HOLD's gains reach kp, kd and β fast_beta over
-    fast_l_max_speeds (like l_max), fixed at each touchdown."""
-    cfg = LegLengthConfig()
+    """A soft HOLD and no collapse when slow (configured: the default is the stiff hold); HOLD's
+    gains reach kp, kd and β fast_beta over fast_l_max_speeds (like l_max), fixed at each
+    touchdown."""
+    cfg = LegLengthConfig(touchdown_kp=40.0, touchdown_kd=12.0, beta=1.0)
     ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
     (v_lo, v_hi) = cfg.fast_l_max_speeds
     ctl.touchdown(0.78, vx=0.5 * v_lo)
