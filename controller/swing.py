@@ -94,6 +94,18 @@ class SwingTrajectory:
         c = self.config
         self.duration = min(self.duration, max(c.min_swing_duration, t + c.min_remaining))
 
+    def shift(self, d_in_world: np.ndarray) -> None:
+        """Move the whole trajectory (start, plan, target) by d [m, world]: the same curve in a
+        world frame that has moved by −d (see Walker.follow_stance_foot)."""
+        d = np.asarray(d_in_world, dtype=float)
+        self.p_start = self.p_start + d
+        self._xy_yaw = self._xy_yaw.copy()
+        self._xy_yaw[0, :2] += d[:2]  # the constant term: position at the plan's t = 0
+        self._z = self._z.copy()
+        self._z[0] += d[2]
+        self.target = self.target.copy()
+        self.target[:3] += d
+
     def update(self, t: float, p_target: np.ndarray, yaw_target: float) -> FrameReference:
         """Reference at swing time t toward the current target (world x, y, z, yaw)."""
         xy_yaw = evaluate(self._xy_yaw, t - self._t_plan)

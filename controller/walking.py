@@ -35,6 +35,9 @@ class WalkingConfig:
     rolling_contact: RollingContactConfig = field(default_factory=RollingContactConfig)
     step_correction: StepCorrectionConfig = field(default_factory=StepCorrectionConfig)
     touchdown_load: float = 0.3  # load fraction of a foot at touchdown, ramping to 1 over T_ds
+    # Re-anchor the stance hold and the swing trajectory to where the state says the stance sole
+    # is, every single-support tick (see Walker.follow_stance_foot); False: latched at touchdown.
+    follow_stance_foot: bool = True
     trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
 
 
@@ -96,8 +99,26 @@ class Walker:
             return self._double_support(terms, phase, q_posture)
         return self._single_support(terms, phase, v_d, step_width, q_posture)
 
+    def follow_stance_foot(self, terms: RigidBodyTerms, stance: str) -> None:
+        """Shift the latched references by d = p_sole − p_hold, the stance sole's apparent motion.
+
+        A loaded stance foot stays put, but a state estimate's world frame wanders relative to it
+        (at 1.4 m/s: ~5 mm per 0.2 s, estimate minus truth). References latched in world
+        coordinates — the stance hold (pendulum base, CoP target, drift feedback) and the swing
+        trajectory — then move relative to the robot, and the feet slipped: p95 real stance-sole
+        motion 14 / 25 mm (x / y) and 3 of 3 runs fell, against 3 / 7 mm and 0 of 3 falls with
+        this (tools/estimate_vs_truth.py, seeds 1–3). On true state d is the foot's real roll
+        and slip, a few mm. Position only: the held yaw stays latched."""
+        hold = self.hold[stance]
+        d = terms.frame(self.robot.sole_frame[stance]).p_in_world - hold.p
+        hold.p = hold.p + d  # a fresh array: earlier references keep their values
+        if self.swing is not None:
+            self.swing.shift(d)
+
     def _single_support(self, terms, phase: GaitPhase, v_d, step_width, q_posture) -> WbcReferences:
         stance, swing = phase.stance, phase.swing
+        if self.config.follow_stance_foot:
+            self.follow_stance_foot(terms, stance)
         if self.swing is None:
             self.on_lift_off(terms, swing, phase.swing_duration)
         self.planner.set_step_time(phase.T)

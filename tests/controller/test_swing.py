@@ -57,3 +57,22 @@ def test_speed_up_shortens_but_never_lengthens():
     assert swing.duration == pytest.approx(SwingConfig().min_swing_duration)
     swing.speed_up(0.4)
     assert swing.duration == pytest.approx(SwingConfig().min_swing_duration)
+
+
+@pytest.mark.parametrize("t_shift", [0.1, 0.3, 0.45])  # rising, descending, after the target froze
+def test_a_shifted_swing_is_the_same_curve_moved_by_d(t_shift):
+    """shift(d) mid-swing, with the target moved by d too: every later reference is the
+    unshifted one plus d in position, with the same velocity and acceleration."""
+    d = np.array([0.004, -0.006, 0.002])
+    target = np.array([0.3, -0.05, 0.0])
+    plain = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, 0.55)
+    moved = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, 0.55)
+    for k in range(551):
+        t = k * 0.001
+        if k == round(t_shift * 1000):
+            moved.shift(d)
+        a = plain.update(t, target, 0.2)
+        b = moved.update(t, target + (d if t >= t_shift else 0.0), 0.2)
+        if t >= t_shift:
+            np.testing.assert_allclose(b.p, a.p + d, atol=1e-9)
+            np.testing.assert_allclose(np.r_[b.v, b.a, b.omega], np.r_[a.v, a.a, a.omega], atol=1e-7)
