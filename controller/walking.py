@@ -37,7 +37,10 @@ class WalkingConfig:
     touchdown_load: float = 0.3  # load fraction of a foot at touchdown, ramping to 1 over T_ds
     # Re-anchor the stance hold and the swing trajectory to where the state says the stance sole
     # is, every single-support tick (see Walker.follow_stance_foot); False: latched at touchdown.
-    follow_stance_foot: bool = True
+    # Off by default: on, 1.4 m/s walks on the estimator, but on truth state the 0.5 m/s walk
+    # fell 0.9 s after a 30 N s forward push (the four-push integration test) that it survives
+    # with the references latched.
+    follow_stance_foot: bool = False
     trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
 
 
