@@ -6,7 +6,8 @@ Definitions (the contract keys' meaning, made precise):
   last SIM_TRUTH the launcher saw (the simulated part of the run, without start-up and
   shutdown); `real_time_factor`: sim time over wall time across that same span.
 - `achieved`: means over the steady window (cut at a fall). vx, vy: the world base velocity
-  rotated into the heading frame of the same sample, then averaged; yaw_rate: the change of the
+  rotated into the heading frame of the same sample, then averaged over time (trapezoidal, so
+  SIM_TRUTH samples the launcher lost under load do not weight the mean); yaw_rate: the change of the
   unwrapped heading (yaw of the base x axis) over the window, divided by its duration.
 - `distance_m`: horizontal path length of the base, sampled every DISTANCE_SAMPLE_S of sim
   time: coarse enough that the lateral sway of walking (±3 cm at 0.2-0.4 m/s) adds < 1 %,
@@ -76,8 +77,16 @@ def achieved_velocity(truth: TruthSeries, window: tuple[float, float]) -> dict:
     heading = heading_of(truth.quat_wxyz[mask])
     v = velocity_in_heading_frame(truth.v_base_in_world[mask], heading)
     unwrapped = np.unwrap(heading)
-    yaw_rate = (unwrapped[-1] - unwrapped[0]) / (t[-1] - t[0])
-    return {"vx": float(v[:, 0].mean()), "vy": float(v[:, 1].mean()), "yaw_rate": float(yaw_rate)}
+    duration = t[-1] - t[0]
+    yaw_rate = (unwrapped[-1] - unwrapped[0]) / duration
+    v_mean = time_mean(t, v)
+    return {"vx": float(v_mean[0]), "vy": float(v_mean[1]), "yaw_rate": float(yaw_rate)}
+
+
+def time_mean(t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(1/(t_N − t_0)) ∫ values dt by the trapezoid rule, per column; t strictly increasing."""
+    dt = np.diff(t)[:, None]
+    return ((values[1:] + values[:-1]) * 0.5 * dt).sum(axis=0) / (t[-1] - t[0])
 
 
 def path_length(t: np.ndarray, xy: np.ndarray, sample_s: float = DISTANCE_SAMPLE_S) -> float:

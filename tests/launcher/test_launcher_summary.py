@@ -12,7 +12,7 @@ import pytest
 import lcmtypes
 from quickster_hil import channels, scenarios, summary
 from quickster_hil.monitor import EstimateSeries, FallCriteria, StatusSeries
-from synthetic import STANDING_HEIGHT, quat_yaw_tilt, standing, walking
+from synthetic import STANDING_HEIGHT, quat_yaw_tilt, series, standing, walking
 
 CRITERIA = FallCriteria.for_robot(STANDING_HEIGHT)
 CONTRACT_KEYS = {"scenario", "sim_time_s", "wall_time_s", "real_time_factor", "state_source", "fell",
@@ -45,6 +45,22 @@ def test_lateral_sway_averages_out_over_whole_steps():
     a = summary.achieved_velocity(truth, (8.0 - 4 * 0.5775, 8.0))  # four steps = two sway periods
     assert a["vx"] == pytest.approx(0.3, abs=1e-9)
     assert a["vy"] == pytest.approx(0.0, abs=2e-3)
+
+
+def test_achieved_velocity_is_a_time_mean_that_lost_samples_do_not_skew():
+    # walk 0.4 m/s for 0.6 s, then stand 0.3 s; the launcher lost 200 of the standing samples
+    t = np.arange(0.0, 0.9 + 5e-4, 1e-3)
+    v = np.zeros((len(t), 3))
+    v[t < 0.6, 0] = 0.4
+    kept = np.ones(len(t), bool)
+    kept[650:850] = False
+    p = np.tile([0.0, 0.0, STANDING_HEIGHT], (len(t), 1))
+    full = series(t, p, quat_yaw_tilt(np.zeros(len(t)), np.zeros(len(t))), v)
+    lossy = series(t[kept], p[kept], full.quat_wxyz[kept], v[kept])
+    expected = 0.4 * 0.6 / 0.9
+    for truth in (full, lossy):
+        assert summary.achieved_velocity(truth, (0.0, 0.9))["vx"] == pytest.approx(expected, abs=5e-4)
+    assert v[kept, 0].mean() > expected + 0.05  # what a plain sample mean would have reported
 
 
 def test_achieved_is_null_without_samples_in_the_window():
