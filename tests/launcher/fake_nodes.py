@@ -25,6 +25,11 @@ from quickster_hil.robot import load_robot  # noqa: E402
 
 FALL_IMPULSE_NS = 40.0  # N s: a push with more impulse than this knocks the fake robot over
 FALL_DURATION_S = 0.5  # s from the end of such a push to lying on the floor
+# The stand-in sim runs at most this much faster than real time. A real lockstep stack runs at
+# 0.15-0.3x; unpaced, the stand-in ran so fast on a loaded 2-core machine that the launcher fell
+# more than its 0.5 s of sim-time lead behind it and a scheduled push arrived after its start
+# (the CI failure of 4bdadea: pushes[0].applied_at_s None).
+MAX_REAL_TIME_FACTOR = 2.0
 
 
 class KinematicRobot:
@@ -125,10 +130,14 @@ def run_sim(args, robot, bus: Bus, stop: dict) -> None:
             if bus.wait_readable(0.01):
                 bus.drain()
             heartbeat.maybe_send(utime, "ok" if not first else "waiting")
-        first = False
+        if first:
+            first, t0_wall = False, time.monotonic()
         heartbeat.maybe_send(utime)
         body.step(utime, args.dt)
         utime += dt_us
+        ahead = utime * 1e-6 / MAX_REAL_TIME_FACTOR - (time.monotonic() - t0_wall)
+        if ahead > 0.002:
+            time.sleep(ahead)
     heartbeat.maybe_send(utime, "exiting", force=True)
 
 
