@@ -93,7 +93,7 @@ class Quickster:
         if not self.walker.hold:
             self.walker.latch_feet(self.terms)
         phase = self._phase(state, request, dt)
-        refs = self._references(phase, request, dt)
+        refs = self._references(phase, request, dt, state.source)
         mark("references")
         try:
             problem = self.wbc.build(self.terms, refs)
@@ -126,9 +126,11 @@ class Quickster:
             self.walker.latch_feet(self.terms)
         return phase
 
-    def _references(self, phase: GaitPhase, request: WalkingRequest, dt: float):
+    def _references(self, phase: GaitPhase, request: WalkingRequest, dt: float, source: str):
         if phase.mode is Mode.WALK:
-            return self.walker.references(self.terms, phase, self.v_command, self._width(request), self.q_posture)
+            follow = self.config.walking.follows_stance_foot(source)
+            return self.walker.references(self.terms, phase, self.v_command, self._width(request),
+                                          self.q_posture, follow)
         sc = self.config.standing
         target = np.array([_clamp(request.com_offset[0], sc.max_com_offset),
                            _clamp(request.com_offset[1], sc.max_com_offset),

@@ -21,6 +21,7 @@ from controller.step_planner import AlipConfig, StepPlan, StepPlanner
 from controller.swing import SwingConfig, SwingTrajectory
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.references import FrameReference, WbcReferences
+from quickster_hil.config import check
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
 from quickster_hil.rotations import rotation_z, yaw_of
@@ -36,12 +37,25 @@ class WalkingConfig:
     step_correction: StepCorrectionConfig = field(default_factory=StepCorrectionConfig)
     touchdown_load: float = 0.3  # load fraction of a foot at touchdown, ramping to 1 over T_ds
     # Re-anchor the stance hold and the swing trajectory to where the state says the stance sole
-    # is, every single-support tick (see Walker.follow_stance_foot); False: latched at touchdown.
-    # Off by default: on, 1.4 m/s walks on the estimator, but on truth state the 0.5 m/s walk
-    # fell 0.9 s after a 30 N s forward push (the four-push integration test) that it survives
-    # with the references latched.
-    follow_stance_foot: bool = False
+    # is, every single-support tick (see Walker.follow_stance_foot): "estimate" (default) only on
+    # the state estimate, whose world position is dead-reckoned and wanders against the feet
+    # (with it 1.4 m/s walks on the estimator; latched, it falls); "always"; "never" (latched at
+    # touchdown, the paper's behaviour). On truth the world frame does not move, and following
+    # the sole's real slip made the 0.5 m/s walk fall 0.9 s after a 30 N s forward push that it
+    # survives latched (four-push integration test), so "estimate" leaves truth latched.
+    follow_stance_foot: str = "estimate"
     trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
+
+    def __post_init__(self):
+        check(self.follow_stance_foot in FOLLOW_MODES, "walking.follow_stance_foot",
+              f"must be one of {', '.join(FOLLOW_MODES)}")
+
+    def follows_stance_foot(self, state_source: str) -> bool:
+        """Whether the stance references follow the sole for a state from `state_source`."""
+        return self.follow_stance_foot == "always" or self.follow_stance_foot == state_source
+
+
+FOLLOW_MODES = ("estimate", "always", "never")
 
 
 @dataclass
@@ -97,9 +111,12 @@ class Walker:
         self.hold.pop(swing, None)
 
     def references(self, terms: RigidBodyTerms, phase: GaitPhase, v_d: np.ndarray,
-                   step_width: float, q_posture: np.ndarray) -> WbcReferences:
+                   step_width: float, q_posture: np.ndarray, follow: bool = False) -> WbcReferences:
+        """follow: re-anchor the stance references to the stance sole (follow_stance_foot)."""
         if phase.double_support:
             return self._double_support(terms, phase, q_posture)
+        if follow:
+            self.follow_stance_foot(terms, phase.stance)
         return self._single_support(terms, phase, v_d, step_width, q_posture)
 
     def follow_stance_foot(self, terms: RigidBodyTerms, stance: str) -> None:
@@ -111,7 +128,9 @@ class Walker:
         trajectory — then move relative to the robot, and the feet slipped: p95 real stance-sole
         motion 14 / 25 mm (x / y) and 3 of 3 runs fell, against 3 / 7 mm and 0 of 3 falls with
         this (tools/estimate_vs_truth.py, seeds 1–3). On true state d is the foot's real roll
-        and slip, a few mm. Position only: the held yaw stays latched."""
+        and slip, a few mm, which the drift feedback should correct instead: the core calls this
+        per WalkingConfig.follows_stance_foot (by default on the estimate only). Position only:
+        the held yaw stays latched."""
         hold = self.hold[stance]
         d = terms.frame(self.robot.sole_frame[stance]).p_in_world - hold.p
         hold.p = hold.p + d  # a fresh array: earlier references keep their values
@@ -120,8 +139,6 @@ class Walker:
 
     def _single_support(self, terms, phase: GaitPhase, v_d, step_width, q_posture) -> WbcReferences:
         stance, swing = phase.stance, phase.swing
-        if self.config.follow_stance_foot:
-            self.follow_stance_foot(terms, stance)
         if self.swing is None:
             self.on_lift_off(terms, swing, phase.swing_duration)
         self.planner.set_step_time(phase.T)

@@ -8,7 +8,11 @@ walks at --vx and prints whether and when the robot fell, the mean forward speed
 half, and how far the real stance sole moved while the controller held it (p95, per axis): the
 same question as "truth vs estimate" in the integration tests, one input at a time.
 
-    python tools/estimate_vs_truth.py --vx 1.4 --seconds 20 --seeds 1,2,3 --truth none,position
+    python tools/estimate_vs_truth.py --vx 1.4 --seconds 20 --seeds 1,2,3 --truth none,position \
+        [--follow never]
+
+--follow sets walking.follow_stance_foot (default "estimate": on, as the controller reads an
+estimate here; "never" latches the references at touchdown).
 
 --truth groups (comma-separated; each group is one row per seed; join fields with "+"):
 none, position (base position), orientation, angular_velocity, velocity (base linear velocity),
@@ -32,8 +36,9 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from controller.core import Quickster, WalkingRequest  # noqa: E402
+from controller.core import Quickster, QuicksterConfig, WalkingRequest  # noqa: E402
 from controller.state import from_message  # noqa: E402
+from controller.walking import FOLLOW_MODES, WalkingConfig  # noqa: E402
 from estimator.config import load_config  # noqa: E402
 from estimator.core import Estimator  # noqa: E402
 from quickster_hil.backend import JointCommandArrays  # noqa: E402
@@ -65,11 +70,12 @@ def fields_of(group: str) -> tuple[str, ...]:
     return tuple(f for n in names for f in FIELDS[n])
 
 
-def walk(vx: float, seconds: float, seed: int, from_truth: tuple[str, ...]) -> dict:
+def walk(vx: float, seconds: float, seed: int, from_truth: tuple[str, ...], follow: str) -> dict:
     """One closed-loop walk; returns fall time (None), mean vx over the second half, stance slip."""
     robot = load_model()
     backend = MujocoBackend(load_robot(None), dataclasses.replace(SimConfig(), seed=seed))
-    estimator, core = Estimator(load_config(), robot), Quickster(robot)
+    config = QuicksterConfig(walking=WalkingConfig(follow_stance_foot=follow))
+    estimator, core = Estimator(load_config(), robot), Quickster(robot, config)
     zero = np.zeros(robot.num_joints)
     request = WalkingRequest(walk=False, v=np.array([vx, 0.0, 0.0]))
     t, vx_truth, slip, latched = [], [], [], {}
@@ -120,14 +126,16 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--seeds", default="1,2,3")
     parser.add_argument("--truth", default="none,position", help="comma-separated field groups")
+    parser.add_argument("--follow", default="estimate", choices=FOLLOW_MODES,
+                        help="walking.follow_stance_foot")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
-    print(f"walking {args.vx} m/s for {args.seconds} s on the estimate; columns: fields from truth, seed, "
+    print(f"walking {args.vx} m/s for {args.seconds} s on the estimate (follow_stance_foot {args.follow}); columns: fields from truth, seed, "
           f"fell at [s], mean vx over the second half [m/s], p95 real stance-sole motion x/y/z [mm]")
     for group in args.truth.split(","):
         fields = fields_of(group)
         for seed in seeds:
-            r = walk(args.vx, args.seconds, seed, fields)
+            r = walk(args.vx, args.seconds, seed, fields, args.follow)
             fell = "-" if r["fall_s"] is None else f"{r['fall_s']:.2f}"
             vx = "-" if r["vx"] is None else f"{r['vx']:.3f}"
             print(f"{group:>24} {seed:>4} {fell:>7} {vx:>7}   " + "/".join(f"{v:.0f}" for v in r["slip_p95_mm"]),

@@ -1,11 +1,14 @@
 """Walker.follow_stance_foot: latched world references follow the stance sole's apparent motion."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from controller.leg_length import LegGeometry
 from controller.swing import SwingTrajectory
 from controller.walking import Walker, WalkingConfig, flat_pose
+from quickster_hil.config import ConfigError
 from quickster_hil.model import load_model
 
 
@@ -47,3 +50,30 @@ def test_hold_and_swing_move_with_the_apparent_stance_sole_motion(robot):
     # a second call with the sole where the hold now is changes nothing
     walker.follow_stance_foot(Terms(robot, walker.hold["left"].p.copy()), "left")
     np.testing.assert_allclose(walker.hold["left"].p, [1.005, 0.092, -0.002], atol=1e-12)
+
+
+@pytest.mark.parametrize("mode, follows", [("estimate", {"estimate": True, "truth": False}),
+                                           ("always", {"estimate": True, "truth": True}),
+                                           ("never", {"estimate": False, "truth": False})])
+def test_follow_mode_selects_the_state_sources_that_follow(mode, follows):
+    config = WalkingConfig(follow_stance_foot=mode)
+    assert {s: config.follows_stance_foot(s) for s in follows} == follows
+
+
+def test_the_default_follows_only_the_estimate_and_unknown_modes_are_refused():
+    assert WalkingConfig().follow_stance_foot == "estimate"
+    with pytest.raises(ConfigError, match="walking.follow_stance_foot"):
+        WalkingConfig(follow_stance_foot="true")
+
+
+def test_the_walker_follows_only_when_asked(robot):
+    config = WalkingConfig()
+    walker = Walker(robot, config, LegGeometry(robot))
+    walker.hold["left"] = flat_pose(np.array([1.0, 0.1, 0.0]), np.eye(3))
+    calls = []
+    walker.follow_stance_foot = lambda terms, stance: calls.append(stance)
+    walker._single_support = lambda *args: "refs"
+    phase = SimpleNamespace(double_support=False, stance="left")
+    for follow in (False, True):
+        assert walker.references(None, phase, np.zeros(3), 0.2, None, follow) == "refs"
+    assert calls == ["left"]
