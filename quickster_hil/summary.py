@@ -77,8 +77,7 @@ def achieved_velocity(truth: TruthSeries, window: tuple[float, float]) -> dict:
     heading = heading_of(truth.quat_wxyz[mask])
     v = velocity_in_heading_frame(truth.v_base_in_world[mask], heading)
     unwrapped = np.unwrap(heading)
-    duration = t[-1] - t[0]
-    yaw_rate = (unwrapped[-1] - unwrapped[0]) / duration
+    yaw_rate = (unwrapped[-1] - unwrapped[0]) / (t[-1] - t[0])
     v_mean = time_mean(t, v)
     return {"vx": float(v_mean[0]), "vy": float(v_mean[1]), "yaw_rate": float(yaw_rate)}
 
