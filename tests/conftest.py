@@ -8,6 +8,14 @@ lcm-logger, which has no option to raise LCM's default 30-message queue, then dr
 holds a shared lock on a file of this run for its whole protocol (module fixtures included:
 they are set up inside the first test that uses them); an exclusive test holds it exclusively.
 A turnstile lock gives waiting exclusive tests priority over new shared ones (no starvation).
+
+CPU pinning under xdist: each worker, and so every process its tests start, runs on a CPU of its
+own (worker gwN on CPU N mod the CPU count); an exclusive test gets every CPU back for its run.
+A lockstep stack is a serial pipeline (sim -> estimator -> controller -> sim), one core's worth
+of work, and each LCM message wakes every process on the bus: spread over two CPUs those
+wake-ups cross CPUs, and here (a VM) that costs more than the work. A 6 s lockstep walk pinned to
+one CPU took the same 43 s of wall time as unpinned, with 5 instead of 17 s of system time
+(43.6 instead of 52.4 CPU-s), so two pinned stacks no longer slow each other down.
 """
 
 from __future__ import annotations
@@ -26,6 +34,19 @@ os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "exclusive: runs with no other test at the same time (real-time "
                                        "and message-loss measurements)")
+    _pin_worker(config)
+
+
+ALL_CPUS = frozenset(os.sched_getaffinity(0))
+
+
+def _pin_worker(config: pytest.Config) -> None:
+    """Pin this xdist worker (and its future children) to one CPU; no-op without xdist."""
+    workerinput = getattr(config, "workerinput", None)
+    if workerinput is None or len(ALL_CPUS) < 2:
+        return
+    index = int(workerinput["workerid"].removeprefix("gw"))
+    os.sched_setaffinity(0, {sorted(ALL_CPUS)[index % len(ALL_CPUS)]})
 
 
 def _lock_folder(config: pytest.Config) -> Path | None:
@@ -36,6 +57,17 @@ def _lock_folder(config: pytest.Config) -> Path | None:
     folder = Path(tempfile.gettempdir()) / f"quickster-hil-tests-{workerinput['testrunuid']}"
     folder.mkdir(exist_ok=True)
     return folder
+
+
+@contextlib.contextmanager
+def _all_cpus():
+    """Every CPU for the duration (an exclusive test), then this worker's own CPU again."""
+    own = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, ALL_CPUS)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, own)
 
 
 @contextlib.contextmanager
@@ -57,5 +89,6 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem):
     folder = _lock_folder(item.config)
     if folder is None:
         return (yield)
-    with _machine_share(folder, exclusive=item.get_closest_marker("exclusive") is not None):
+    exclusive = item.get_closest_marker("exclusive") is not None
+    with _machine_share(folder, exclusive), (_all_cpus() if exclusive else contextlib.nullcontext()):
         return (yield)

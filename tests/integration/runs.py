@@ -13,7 +13,7 @@ import numpy as np
 import lcmtypes
 from helpers.procs import fresh_url, run_cli
 
-RUN_TIMEOUT_S = 600.0  # wall; a 20 s lockstep walk takes about 1 min here
+RUN_TIMEOUT_S = 1500.0  # wall, a safety net: a 20 s lockstep walk takes 1-4 min here, the 60 s stand up to 10
 
 
 @dataclass

@@ -87,6 +87,12 @@ def assert_no_orphans(url: str, summary: dict) -> None:
         assert in_group(entry["pid"]) == [], f"{name}'s process group is still alive"
 
 
+# 1 s at 1 kHz is 1001 messages per stream. lcm-logger (the log, and so the summary's counts)
+# drops a few when it is starved of CPU (LCM's 30-message queue; it has no option to raise it):
+# seen here 3 and 27 of 1001 while the other xdist worker ran a walking stack.
+ONE_SECOND_AT_1KHZ = 950
+
+
 def assert_counts_match_log(summary: dict) -> Counter:
     counted = Counter(event.channel for event in read_log(Path(summary["lcm_log"])))
     for channel, entry in summary["messages"].items():
@@ -105,7 +111,7 @@ def test_run_stand_with_the_real_sim_writes_the_contract_summary(tmp_path):
     assert s["sim_time_s"] == pytest.approx(1.0)
     assert s["real_time_factor"] > 0 and isinstance(s["fell"], bool)
     counted = assert_counts_match_log(s)
-    assert counted[channels.SIM_TRUTH] >= 1000 and counted[channels.JOINT_COMMAND] >= 1000
+    assert counted[channels.SIM_TRUTH] >= ONE_SECOND_AT_1KHZ and counted[channels.JOINT_COMMAND] >= ONE_SECOND_AT_1KHZ
     assert counted[channels.WALKING_COMMAND] >= 5
     assert all(entry["decode_errors"] == 0 for entry in s["messages"].values())
     assert s["estimator_error"]["position_rms_m"] == pytest.approx(0.01, rel=1e-6)  # the stand-in's offset
@@ -132,7 +138,7 @@ def test_the_default_plan_but_the_controller_runs_and_records(tmp_path):
     assert 0 <= s["estimator_error"]["position_rms_m"] < 0.1  # the real filter, standing for 1 s
     assert s["timing_ms"]["estimator_tick"]["p50"] > 0
     counted = assert_counts_match_log(s)
-    assert counted[channels.STATE_ESTIMATE] >= 1000
+    assert counted[channels.STATE_ESTIMATE] >= ONE_SECOND_AT_1KHZ
     assert {e["stopped_by"] for e in s["processes"].values()} == {"SIGINT"}
     assert_no_orphans(url, s)
 

@@ -34,7 +34,7 @@ def finish(proc: subprocess.Popen, timeout_s: float) -> int:
         stop(proc)
 
 
-def run(tmp_path: Path, url: str, scenario: str, *extra: str, timeout_s: float = 240.0) -> tuple[int, dict, Path]:
+def run(tmp_path: Path, url: str, scenario: str, *extra: str, timeout_s: float = 900.0) -> tuple[int, dict, Path]:
     out = tmp_path / "run"
     code = finish(launch(run_argv(url, out, scenario, *extra), tmp_path / "launcher.log"), timeout_s)
     summary_path = out / "summary.json"

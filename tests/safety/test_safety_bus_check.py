@@ -15,6 +15,7 @@ import pytest
 
 import lcmtypes
 from fake_driver import at_rest
+from helpers.host import realtime_machine
 from helpers.procs import ROOT, fresh_url, quickster, started
 from quickster_hil import channels
 from quickster_hil.bus_check import Limits, check_robot_states, failed, rate_check
@@ -86,15 +87,17 @@ def wait_for(url: str, channel: str, predicate, timeout_s: float):
 
 
 @pytest.mark.integration
+@pytest.mark.exclusive  # the rate check needs a sim that keeps 1 kHz in real time
 def test_bus_check_passes_on_the_sims_bus(tmp_path):
-    url = fresh_url()
-    with started([sys.executable, str(PD), "--lcm-url", url], tmp_path / "pd.log"), \
-            started(quickster("sim", "--lcm-url", url, "--realtime", "--duration", "30"), tmp_path / "sim.log"):
-        # the PD hold is a statue: it tips over at ~1.6 s and lies at rest from ~2.5 s on
-        wait_for(url, channels.SIM_TRUTH, lambda m: m.utime >= 2_700_000, 60.0)
-        result = bus_check(url)
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert "PASS: all checks passed" in result.stdout and "FAIL" not in result.stdout
+    with realtime_machine():
+        url = fresh_url()
+        with started([sys.executable, str(PD), "--lcm-url", url], tmp_path / "pd.log"), \
+                started(quickster("sim", "--lcm-url", url, "--realtime", "--duration", "30"), tmp_path / "sim.log"):
+            # the PD hold is a statue: it tips over at ~1.6 s and lies at rest from ~2.5 s on
+            wait_for(url, channels.SIM_TRUTH, lambda m: m.utime >= 2_700_000, 60.0)
+            result = bus_check(url)
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert "PASS: all checks passed" in result.stdout and "FAIL" not in result.stdout
 
 
 @pytest.mark.integration

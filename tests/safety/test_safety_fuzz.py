@@ -39,7 +39,7 @@ def fuzzed_run(tmp_path, scenario: str, *extra: str):
     fuzz = Fuzzer(url, names, TOTAL, t_start=0.5, t_end=9.0, seed=7)
     proc = launch(run_argv(url, out, scenario, "--duration", "10", *extra), tmp_path / "launcher.log")
     try:
-        fuzz.run_while(lambda: proc.poll() is None, timeout_s=300.0)
+        fuzz.run_while(lambda: proc.poll() is None, timeout_s=900.0)
         code = proc.wait(timeout=5)
     finally:
         stop(proc)
