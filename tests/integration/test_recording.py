@@ -10,16 +10,20 @@ from collections import Counter
 from pathlib import Path
 
 import lcm
+import numpy as np
 import pytest
 
 from helpers.procs import ROOT, fresh_url, quickster, stop
 from quickster_hil import channels
 from quickster_hil.recorder import paths as P
-from recorder.rrd_contents import rerun_cli, temporal_rows
+from recorder.rrd_contents import rerun_cli, scalars, temporal_rows
 from runs import describe, run
 
 pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("standing_minute")]
 CONTRACT = [c for c in channels.ALL if c != channels.HEARTBEAT]
+# the 1 kHz streams, whose utime is the sim time of their tick (the recorder's time for them too)
+TICKED = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE, channels.JOINT_COMMAND,
+          channels.CONTROLLER_STATUS)
 
 
 def rrd_messages(path: Path) -> Counter:
@@ -36,6 +40,36 @@ def log_messages(path: Path) -> Counter:
     return Counter(event.channel for event in lcm.EventLog(str(path), "r"))
 
 
+def log_utimes(path: Path) -> dict[str, Counter]:
+    """Per channel, the messages of the log by utime (every contract type starts with int64 utime)."""
+    out: dict[str, Counter] = {}
+    for event in lcm.EventLog(str(path), "r"):
+        out.setdefault(event.channel, Counter())[int.from_bytes(event.data[8:16], "big", signed=True)] += 1
+    return out
+
+
+def rrd_utimes(path: Path, channel: str) -> Counter:
+    """The recording's messages on `channel` by utime: the sim_time of its `/bus/count` rows."""
+    t, _ = scalars(path, P.channel_count(channel))
+    return Counter(np.round(t * 1e6).astype(np.int64).tolist())
+
+
+def logger_losses(rrd: Path, log: Path) -> dict[str, list[int]]:
+    """Per 1 kHz channel, the utimes the recording holds and lcm-logger (our reference) lost; asserts
+    that the recording holds every logged message and that each extra one is a utime the log
+    lacks entirely (a gap, not a duplicate). lcm-logger drops when it is descheduled: LCM gives
+    its receiver a 30-message queue, and this VM's vCPUs stall (17 % steal time seen here)."""
+    logged, lost = log_utimes(log), {}
+    for channel in TICKED:
+        recorded, in_log = rrd_utimes(rrd, channel), logged.get(channel, Counter())
+        assert not in_log - recorded, (channel, sorted(in_log - recorded)[:10])  # nothing logged is missing
+        extra = recorded - in_log
+        assert all(u not in in_log for u in extra), (channel, sorted(extra)[:10])
+        if extra:
+            lost[channel] = sorted(extra.elements())
+    return lost
+
+
 @pytest.fixture(scope="module")
 def standing_minute(tmp_path_factory):
     return run(tmp_path_factory.mktemp("minute"), "stand", "--duration", "60", recorder=True)
@@ -49,8 +83,11 @@ def test_recording_verifies_and_holds_every_message_of_the_log(standing_minute):
     assert rerun_cli("rrd", "verify", str(rrd)).returncode == 0
     recorded, logged = rrd_messages(rrd), log_messages(log)
     assert logged[channels.ROBOT_STATE] >= 60_000
-    for channel in CONTRACT:  # no loss, per channel, over 60 s at 1 kHz
-        assert recorded[channel] == logged[channel], (channel, recorded[channel], logged[channel])
+    lost = logger_losses(rrd, log)  # no loss in the recording, message by message, over 60 s at 1 kHz
+    print(f"\nlcm-logger lost {sum(map(len, lost.values()))} of {sum(logged.values())} messages: {lost}")
+    assert sum(map(len, lost.values())) <= 10, lost  # a stall's worth, not a leak
+    for channel in CONTRACT:
+        assert recorded[channel] == logged[channel] + len(lost.get(channel, [])), channel
     assert r.summary["messages"][channels.ROBOT_STATE]["count"] == logged[channels.ROBOT_STATE]
 
 
@@ -78,7 +115,11 @@ def test_rebuilt_recording_matches_the_live_one(standing_minute, tmp_path):
     differ = {e for e in set(live_rows) | set(rebuilt_rows) if live_rows.get(e) != rebuilt_rows.get(e)}
     benign = {e for e in differ if "HEARTBEAT" in e or "LCM_SELF_TEST" in e or e.startswith(
         (P.EVENT_HEARTBEAT, "/bus/reported", "/states/process"))}
-    assert differ == benign, sorted(differ - benign)
+    # the log lacks the few messages lcm-logger lost (see logger_losses): an entity fed by them
+    # has that many rows fewer, no more (none when nothing was lost)
+    n_lost = sum(map(len, logger_losses(r.out / "recording.rrd", r.out / "log.lcm").values()))
+    short = {e: live_rows.get(e, 0) - rebuilt_rows.get(e, 0) for e in differ - benign}
+    assert all(0 < d <= n_lost for d in short.values()), sorted(short.items())[:20]
 
 
 def test_ctrl_c_still_leaves_a_readable_recording_and_log(tmp_path):
