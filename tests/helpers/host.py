@@ -6,14 +6,17 @@ same controller tick: 0.73 ms one day, 1.5-1.8 ms the next). On a slow phase no 
 1 kHz sim in real time, so the test would report the host, not the code.
 
 The probe is a fixed pure-Python workload that runs none of the project's code, so a slower
-project cannot make a test skip: only a slower machine can. It is taken before and after the
-test; a test whose machine was too slow at either end is skipped with both readings, and the
-skip reason (printed by `-ra`) says so in CI's output.
+project cannot make a test skip: only a slower machine can. It is taken before the test, and
+again if the test fails; a test whose machine was too slow then is skipped with the readings,
+and the skip reason (printed by `-ra`) says so in CI's output. A failure on a fast machine stands.
 
-Calibration (this guest, this probe): the real-time tests passed in CI when the controller tick
-was 0.73 ms; the same code ticks in 1.5-1.8 ms when the probe reads 60-80 ms, and then the sim
-alone, against the PD responder, keeps only 0.90x real time at 1 kHz (probe 62-65 ms, 1.16 s of
-10.5 s dropped). Ticks scale with the probe, so the limit sits near half of that.
+Calibration (this guest, this probe; ticks scale roughly with the probe):
+- the real-time tests passed in CI when the controller tick was 0.73 ms, which is a probe of
+  about 23 ms at today's 1.9 ms tick for a 62 ms probe;
+- at 62-65 ms the sim alone, against the PD responder, keeps only 0.90x real time at 1 kHz
+  (1.16 s of 10.5 s dropped);
+- in one CI run the 500 Hz real-time walk started at 35 ms, went to HOLD on 16-18 ms stale
+  states from 1.3 s on and fell at 2.2 s; the probe read 60 ms at its end.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import pytest
 
 PROBE_ADDS = 1_000_000
 PROBE_REPEATS = 5
-REALTIME_LIMIT_MS = 40.0  # probe reading above which a 1 kHz real-time stack is out of reach
+REALTIME_LIMIT_MS = 30.0  # probe reading above which a 1 kHz real-time stack is out of reach
 
 
 def probe_ms() -> float:
