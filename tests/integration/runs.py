@@ -13,7 +13,7 @@ import numpy as np
 import lcmtypes
 from helpers.procs import fresh_url, run_cli
 
-RUN_TIMEOUT_S = 1500.0  # wall, a safety net: a 20 s lockstep walk takes 1-4 min here, the 60 s stand up to 10
+RUN_TIMEOUT_S = 1500.0  # wall, a safety net: a 20 s lockstep walk takes 2-4 min here, the 60 s stand up to 13
 
 
 @dataclass

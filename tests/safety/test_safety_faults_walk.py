@@ -18,7 +18,8 @@ pytestmark = pytest.mark.integration
 
 # Real time at 1 kHz needs about a core each for the sim, the estimator and the controller (each
 # tick costs them 0.8 + 0.7 + 1.5 ms of CPU here); on fewer than 4 cores the test runs the same
-# stack at a 500 Hz control rate, which this 2-core machine keeps in real time.
+# stack at a 500 Hz control rate, which this 2-core machine kept in real time at its normal speed
+# (not on a slow day: then helpers.host skips the test, see there).
 CONTROL_PERIOD = 0.001 if (os.cpu_count() or 1) >= 4 else 0.002  # s
 # wall, a safety net for the 21 s real-time run (lockstep runs use safety_support's default)
 RUN_TIMEOUT_S = 300.0
