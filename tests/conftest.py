@@ -8,6 +8,10 @@ lcm-logger, which has no option to raise LCM's default 30-message queue, then dr
 holds a shared lock on a file of this run for its whole protocol (module fixtures included:
 they are set up inside the first test that uses them); an exclusive test holds it exclusively.
 A turnstile lock gives waiting exclusive tests priority over new shared ones (no starvation).
+Taking the machine costs the other worker's CPU until its running test ends (a lockstep walk:
+2-4 min here), so a worker keeps the exclusive lock from one exclusive test to the next one it
+runs, and a `realtime` test whose machine is too slow (helpers.host's probe, taken on this
+worker's own CPU) is skipped without taking the machine at all.
 
 CPU pinning under xdist: each worker, and so every process its tests start, runs on a CPU of its
 own (worker gwN on CPU N mod the CPU count); an exclusive test gets every CPU back for its run.
@@ -28,12 +32,16 @@ from pathlib import Path
 
 import pytest
 
+from helpers.host import probe_ms, slow_reason
+
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "exclusive: runs with no other test at the same time (real-time "
                                        "and message-loss measurements)")
+    config.addinivalue_line("markers", "realtime: a real-time test, exclusive; skipped before it takes the "
+                                       "machine when helpers.host's probe says the machine is too slow")
     _pin_worker(config)
 
 
@@ -70,18 +78,48 @@ def _all_cpus():
         os.sched_setaffinity(0, own)
 
 
-@contextlib.contextmanager
-def _machine_share(folder: Path, exclusive: bool):
-    with open(folder / "turnstile", "a+") as turnstile, open(folder / "machine", "a+") as machine:
-        fcntl.flock(turnstile, fcntl.LOCK_EX)
+class MachineShare:
+    """This worker's hold on the machine lock: shared for one test at a time; exclusive, and
+    then kept while the tests that follow on this worker are exclusive too."""
+
+    def __init__(self, folder: Path):
+        self.turnstile = open(folder / "turnstile", "a+")  # noqa: SIM115 - held for the session
+        self.machine = open(folder / "machine", "a+")  # noqa: SIM115
+        self.exclusive: bool | None = None  # None: not held
+
+    def take(self, exclusive: bool) -> None:
+        if self.exclusive and exclusive:
+            return
+        self.release()
+        fcntl.flock(self.turnstile, fcntl.LOCK_EX)
         try:
-            fcntl.flock(machine, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+            fcntl.flock(self.machine, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
         finally:
-            fcntl.flock(turnstile, fcntl.LOCK_UN)
-        try:
-            yield
-        finally:
-            fcntl.flock(machine, fcntl.LOCK_UN)
+            fcntl.flock(self.turnstile, fcntl.LOCK_UN)
+        self.exclusive = exclusive
+
+    def release(self) -> None:
+        if self.exclusive is not None:
+            fcntl.flock(self.machine, fcntl.LOCK_UN)
+            self.exclusive = None
+
+
+_SHARE = pytest.StashKey[MachineShare]()
+_EXCLUSIVE = pytest.StashKey[bool]()
+
+
+def _needs_machine(item: pytest.Item) -> bool:
+    """Whether `item` runs exclusively (decided once per item). A `realtime` test on a machine
+    too slow for it gets a skip marker instead, and runs (skips) shared."""
+    if _EXCLUSIVE not in item.stash:
+        exclusive = item.get_closest_marker("exclusive") is not None
+        if item.get_closest_marker("realtime") is not None:
+            reason = slow_reason("before", probe_ms())
+            if reason is not None:
+                item.add_marker(pytest.mark.skip(reason=reason))
+            exclusive = reason is None
+        item.stash[_EXCLUSIVE] = exclusive
+    return item.stash[_EXCLUSIVE]
 
 
 @pytest.hookimpl(wrapper=True)
@@ -89,6 +127,14 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem):
     folder = _lock_folder(item.config)
     if folder is None:
         return (yield)
-    exclusive = item.get_closest_marker("exclusive") is not None
-    with _machine_share(folder, exclusive), (_all_cpus() if exclusive else contextlib.nullcontext()):
-        return (yield)
+    if _SHARE not in item.config.stash:
+        item.config.stash[_SHARE] = MachineShare(folder)
+    share = item.config.stash[_SHARE]
+    exclusive = _needs_machine(item)
+    share.take(exclusive)
+    try:
+        with _all_cpus() if exclusive else contextlib.nullcontext():
+            return (yield)
+    finally:
+        if not (exclusive and nextitem is not None and _needs_machine(nextitem)):
+            share.release()

@@ -44,10 +44,18 @@ def probe_ms() -> float:
     return statistics.median(readings)
 
 
+def slow_reason(when: str, reading_ms: float) -> str | None:
+    """Why a real-time test must skip at this probe reading, or None if the machine is fast enough."""
+    if reading_ms <= REALTIME_LIMIT_MS:
+        return None
+    return (f"machine too slow for real time {when} the test: {PROBE_ADDS:,} Python adds took "
+            f"{reading_ms:.0f} ms (limit {REALTIME_LIMIT_MS:.0f} ms; see tests/helpers/host.py)")
+
+
 def skip_if_slow(when: str, reading_ms: float) -> None:
-    if reading_ms > REALTIME_LIMIT_MS:
-        pytest.skip(f"machine too slow for real time {when} the test: {PROBE_ADDS:,} Python adds took "
-                    f"{reading_ms:.0f} ms (limit {REALTIME_LIMIT_MS:.0f} ms; see tests/helpers/host.py)")
+    reason = slow_reason(when, reading_ms)
+    if reason is not None:
+        pytest.skip(reason)
 
 
 @contextmanager

@@ -24,6 +24,9 @@ CONTRACT = [c for c in channels.ALL if c != channels.HEARTBEAT]
 # the 1 kHz streams, whose utime is the sim time of their tick (the recorder's time for them too)
 TICKED = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE, channels.JOINT_COMMAND,
           channels.CONTROLLER_STATUS)
+# of these, the sim and the estimator publish one message every tick (the controller answers only
+# the newest state, so a tick can go unanswered: JOINT_COMMAND and CONTROLLER_STATUS may skip one)
+EVERY_TICK, TICK_US = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE), 1000
 
 
 def rrd_messages(path: Path) -> Counter:
@@ -54,19 +57,35 @@ def rrd_utimes(path: Path, channel: str) -> Counter:
     return Counter(np.round(t * 1e6).astype(np.int64).tolist())
 
 
+def missed_ticks(utimes: Counter) -> list[int]:
+    """The 1 ms ticks between the first and the last of `utimes` that it lacks."""
+    ticks = np.unique(np.fromiter(utimes, np.int64))
+    return sorted(set(range(ticks[0], ticks[-1] + TICK_US, TICK_US)) - set(ticks.tolist()))
+
+
 def logger_losses(rrd: Path, log: Path) -> dict[str, list[int]]:
-    """Per 1 kHz channel, the utimes the recording holds and lcm-logger (our reference) lost; asserts
-    that the recording holds every logged message and that each extra one is a utime the log
-    lacks entirely (a gap, not a duplicate). lcm-logger drops when it is descheduled: LCM gives
-    its receiver a 30-message queue, and this VM's vCPUs stall (17 % steal time seen here)."""
+    """Per 1 kHz channel, the utimes the recording holds and lcm-logger (our reference) lost.
+
+    Asserts that the recording holds (a) on the EVERY_TICK channels, a message for every sim tick
+    from the first to the last, 1 ms apart, whatever the log says, and (b) every logged message:
+    each one at its utime, except that a message of utime 0 (the first tick's) goes on the
+    recorder's clock, the latest tick it has seen (recorder/core.py), wherever that was. An extra
+    row at a utime the log lacks entirely is a message lcm-logger lost; one at a utime the log has
+    must be such a utime-0 message, not a duplicate. lcm-logger drops when it is descheduled: LCM
+    gives its receiver a 30-message queue, and this VM's vCPUs stall (17 % steal time seen here;
+    one 3 ms stall cost it 12 messages in 2e73a54's CI)."""
     logged, lost = log_utimes(log), {}
     for channel in TICKED:
         recorded, in_log = rrd_utimes(rrd, channel), logged.get(channel, Counter())
-        assert not in_log - recorded, (channel, sorted(in_log - recorded)[:10])  # nothing logged is missing
-        extra = recorded - in_log
-        assert all(u not in in_log for u in extra), (channel, sorted(extra)[:10])
-        if extra:
-            lost[channel] = sorted(extra.elements())
+        if channel in EVERY_TICK:
+            assert not missed_ticks(recorded), (channel, missed_ticks(recorded)[:10])
+        stamped = Counter({u: n for u, n in in_log.items() if u > 0})
+        assert not stamped - recorded, (channel, sorted(stamped - recorded)[:10])  # nothing logged is missing
+        extra = list((recorded - stamped).elements())
+        on_logged = [u for u in extra if u in in_log]
+        assert len(on_logged) <= in_log[0], (channel, on_logged[:10], in_log[0])
+        if len(extra) > len(on_logged):
+            lost[channel] = sorted(u for u in extra if u not in in_log)
     return lost
 
 
@@ -75,7 +94,8 @@ def standing_minute(tmp_path_factory):
     return run(tmp_path_factory.mktemp("minute"), "stand", "--duration", "60", recorder=True)
 
 
-@pytest.mark.exclusive  # the fixture's run: lcm-logger, our reference, drops when starved
+# not exclusive: a lockstep run has no deadline to miss, the recorder queues 10 000 messages per
+# channel, and logger_losses tells lcm-logger's drops (its queue holds 30) from the recording's
 def test_recording_verifies_and_holds_every_message_of_the_log(standing_minute):
     r = standing_minute
     assert r.exit_code == 0 and not r.summary["fell"], describe(r)
@@ -85,7 +105,7 @@ def test_recording_verifies_and_holds_every_message_of_the_log(standing_minute):
     assert logged[channels.ROBOT_STATE] >= 60_000
     lost = logger_losses(rrd, log)  # no loss in the recording, message by message, over 60 s at 1 kHz
     print(f"\nlcm-logger lost {sum(map(len, lost.values()))} of {sum(logged.values())} messages: {lost}")
-    assert sum(map(len, lost.values())) <= 10, lost  # a stall's worth, not a leak
+    assert sum(map(len, lost.values())) <= 1e-3 * sum(logged.values()), lost  # stalls' worth, not a leak
     for channel in CONTRACT:
         assert recorded[channel] == logged[channel] + len(lost.get(channel, [])), channel
     assert r.summary["messages"][channels.ROBOT_STATE]["count"] == logged[channels.ROBOT_STATE]

@@ -87,7 +87,7 @@ def wait_for(url: str, channel: str, predicate, timeout_s: float):
 
 
 @pytest.mark.integration
-@pytest.mark.exclusive  # the rate check needs a sim that keeps 1 kHz in real time
+@pytest.mark.realtime  # the rate check needs a sim that keeps 1 kHz in real time
 def test_bus_check_passes_on_the_sims_bus(tmp_path):
     with realtime_machine():
         url = fresh_url()

@@ -25,7 +25,7 @@ CONTROL_PERIOD = 0.001 if (os.cpu_count() or 1) >= 4 else 0.002  # s
 RUN_TIMEOUT_S = 300.0
 
 
-@pytest.mark.exclusive  # real time needs the CPU to itself
+@pytest.mark.realtime  # real time needs the CPU to itself
 def test_walks_20s_in_real_time_with_dropped_states_and_command_latency(tmp_path):
     with realtime_machine():
         code, s, out = run(tmp_path, fresh_url(), "walk", "--vx", "0.5", "--duration", "21", "--realtime",

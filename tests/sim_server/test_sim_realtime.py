@@ -11,7 +11,7 @@ from helpers.procs import fresh_url, started
 from quickster_hil import channels
 from sim_support import Listener, responder_argv, sim_argv
 
-pytestmark = [pytest.mark.integration, pytest.mark.exclusive]  # real time needs the CPU to itself
+pytestmark = [pytest.mark.integration, pytest.mark.realtime]  # real time needs the CPU to itself
 
 
 def test_sim_time_tracks_wall_time_within_2_percent(tmp_path):
