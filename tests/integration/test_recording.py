@@ -59,8 +59,7 @@ def rrd_utimes(path: Path, channel: str) -> Counter:
 
 def missed_ticks(utimes: Counter) -> list[int]:
     """The 1 ms ticks between the first and the last of `utimes` that it lacks."""
-    ticks = np.unique(np.fromiter(utimes, np.int64))
-    return sorted(set(range(ticks[0], ticks[-1] + TICK_US, TICK_US)) - set(ticks.tolist()))
+    return sorted(set(range(min(utimes), max(utimes) + TICK_US, TICK_US)) - set(utimes))
 
 
 def logger_losses(rrd: Path, log: Path) -> dict[str, list[int]]:
@@ -77,15 +76,15 @@ def logger_losses(rrd: Path, log: Path) -> dict[str, list[int]]:
     logged, lost = log_utimes(log), {}
     for channel in TICKED:
         recorded, in_log = rrd_utimes(rrd, channel), logged.get(channel, Counter())
-        if channel in EVERY_TICK:
-            assert not missed_ticks(recorded), (channel, missed_ticks(recorded)[:10])
+        missed = missed_ticks(recorded) if channel in EVERY_TICK else []
+        assert not missed, (channel, missed[:10])
         stamped = Counter({u: n for u, n in in_log.items() if u > 0})
         assert not stamped - recorded, (channel, sorted(stamped - recorded)[:10])  # nothing logged is missing
         extra = list((recorded - stamped).elements())
         on_logged = [u for u in extra if u in in_log]
         assert len(on_logged) <= in_log[0], (channel, on_logged[:10], in_log[0])
-        if len(extra) > len(on_logged):
-            lost[channel] = sorted(u for u in extra if u not in in_log)
+        if gaps := sorted(u for u in extra if u not in in_log):
+            lost[channel] = gaps
     return lost
 
 
