@@ -45,10 +45,19 @@ class WalkingConfig:
     # survives latched (four-push integration test), so "estimate" leaves truth latched.
     follow_stance_foot: str = "estimate"
     trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
+    # Height control: "leg_length" (the paper: the stance leg's length machine, straight legs) or
+    # "pelvis_height", a bent-knee baseline for the straight-leg comparison
+    # (tools/bench_walking.py straight-legs): the pelvis held at a constant height above the
+    # stance sole, like the paper's baseline controller's constant CoM height.
+    height_control: str = "leg_length"
+    baseline_pelvis_height: float = 0.0  # m above the stance sole; 0: the robot's standing_base_height
 
     def __post_init__(self):
         check(self.follow_stance_foot in FOLLOW_MODES, "walking.follow_stance_foot",
               f"must be one of {', '.join(FOLLOW_MODES)}")
+        check(self.height_control in HEIGHT_CONTROLS, "walking.height_control",
+              f"must be one of {', '.join(HEIGHT_CONTROLS)}")
+        check(self.baseline_pelvis_height >= 0.0, "walking.baseline_pelvis_height", "must be >= 0 m")
 
     def follows_stance_foot(self, state_source: str) -> bool:
         """Whether the stance references follow the sole for a state from `state_source`."""
@@ -56,6 +65,7 @@ class WalkingConfig:
 
 
 FOLLOW_MODES = ("estimate", "always", "never")
+HEIGHT_CONTROLS = ("leg_length", "pelvis_height")
 
 
 @dataclass
@@ -82,6 +92,7 @@ class Walker:
         self.planner = StepPlanner(config.alip, config.gait, config.rolling_contact, robot.total_mass, (-half, half))
         self.leg_length = LegLengthController(config.leg_length, legs.full_length)
         self.correction = StepCorrection(config.step_correction)
+        self.baseline_pelvis_height = config.baseline_pelvis_height or robot.files.config.standing_base_height
         self.hold: dict[str, FrameReference] = {}
         self.swing: SwingTrajectory | None = None
         self.status = WalkingStatus()
@@ -152,13 +163,11 @@ class Walker:
         if plan.clamp_error > self.config.swing.speed_up_clamp_distance:
             self.swing.speed_up(phase.t_swing)
         swing_ref = self.swing.update(phase.t_swing, plan.touchdown_in_world, plan.touchdown_yaw)
-        l_ddot = self._leg_length(terms, stance, phase, plan.alip_now[0])
-        yaw = _mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R))
-        refs = self._common(yaw, q_posture)
+        refs = self._common(_mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R)), q_posture)
+        self._height(refs, terms, stance, phase, plan.alip_now[0])
         refs.load_fraction = {stance: 1.0, swing: 0.0}
         refs.stance_hold = {stance: hold, swing: None}
         refs.swing = {stance: None, swing: swing_ref}
-        refs.leg_length_accel = {stance: l_ddot}
         refs.cop = {(stance,): self._cop(terms, hold, hold.p)}
         self.status.plan, self.status.pendulum_base = plan, hold.p.copy()
         self.status.swing_desired = swing_ref.p.copy()
@@ -180,7 +189,7 @@ class Walker:
         refs.stance_hold = {s: self.hold[s] for s in SIDES}
         refs.swing = {s: None for s in SIDES}
         x_lead = (self.hold[lead].R.T @ (terms.com - self.hold[lead].p))[0]
-        refs.leg_length_accel = {lead: self._leg_length(terms, lead, phase, x_lead)}
+        self._height(refs, terms, lead, phase, x_lead)
         cop_trail = self._cop(terms, self.hold[trail], self.hold[trail].p)
         cop_lead = self._cop(terms, self.hold[lead], self.hold[lead].p)
         net = (1 - ramp) * cop_trail + ramp * cop_lead  # the pendulum base glides trail → lead
@@ -192,6 +201,14 @@ class Walker:
         R = rotation_z(yaw) @ _pitch(self.config.trunk_pitch)
         return WbcReferences(load_fraction={}, stance_hold={}, swing={}, pelvis=FrameReference(np.zeros(3), R),
                              chest_R=R, q_posture=q_posture)
+
+    def _height(self, refs: WbcReferences, terms, stance: str, phase: GaitPhase, x_com_to_foot: float) -> None:
+        """The stance leg's length acceleration l̈_des (paper §Height Control), or for the
+        bent-knee baseline a pelvis height z_des = z_stance sole + baseline_pelvis_height [m]."""
+        if self.config.height_control == "pelvis_height":
+            refs.pelvis_height = float(self.hold[stance].p[2]) + self.baseline_pelvis_height
+        else:
+            refs.leg_length_accel = {stance: self._leg_length(terms, stance, phase, x_com_to_foot)}
 
     def _leg_length(self, terms, stance: str, phase: GaitPhase, x_com_to_foot: float) -> float:
         lk = self.legs.kinematics(terms, stance)

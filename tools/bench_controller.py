@@ -9,6 +9,16 @@ as "io". Prints p50/p99/max per stage in ms ("total_cpu": the tick's thread CPU 
 leaves out the time the OS gave to other processes on a shared machine), then the QP's
 iteration counts and statuses. Benchmark only: it asserts nothing.
 
+Two passes over the same ticks:
+- closed loop: the tick above, with two MuJoCo steps in the same thread between ticks. MuJoCo
+  evicts the controller's code and data from the CPU caches, so every tick starts cold (here
+  this about doubles the tick): a controller sharing its core with the sim.
+- replay: a fresh core fed the closed loop's STATE_ESTIMATE bytes, with nothing between ticks:
+  a controller process with a core of its own, as on a robot. The core is deterministic, so it
+  computes the same torques: the bench prints the difference, 0 in most runs. In some runs the
+  first tick already differs by ~1e-13 N m (numpy's products can round differently with memory
+  alignment) and the warm-started QP carries that on, up to ~0.2 N m at a contact switch.
+
     python tools/bench_controller.py [--seconds 10] [--vx 0.5]
 """
 
@@ -48,46 +58,97 @@ def estimate_message(m, d, names, foot_geoms) -> bytes:
     return msg.encode()
 
 
-def run(seconds: float, vx: float) -> tuple[dict[str, list[float]], list[int], Counter]:
+def codec(robot):
+    """The node's decoder, validator and encoders."""
+    return (wire.StateEstimateDecoder(robot.joint_names), validate.make_state_estimate(robot.joint_names),
+            wire.JointCommandEncoder(robot.joint_names), messages.StatusEncoder())
+
+
+def tick(core: Quickster, node_codec, data: bytes, walk: bool, vx: float):
+    """One node tick, timed: decode + validate → core.step → encode both messages.
+    Returns (output, {stage: ms})."""
+    decoder, check, command_encoder, status_encoder = node_codec
+    t0, cpu0 = time.perf_counter(), time.thread_time()
+    msg = decoder.decode(data)
+    check(msg)
+    state = from_message(msg, "estimate")
+    t_in = time.perf_counter()
+    out = core.step(state, WalkingRequest(walk=walk, v=np.array([vx, 0.0, 0.0])))
+    t_core = time.perf_counter()
+    messages.joint_command(command_encoder, out, msg.utime, msg.utime)
+    status_encoder.encode(out.status, 0.0, {})
+    t_out, cpu_out = time.perf_counter(), time.thread_time()
+    stages = dict(core.timing.last)
+    stages["io"] = ((t_in - t0) + (t_out - t_core)) * 1e3
+    stages["total"] = (t_out - t0) * 1e3
+    stages["total_cpu"] = (cpu_out - cpu0) * 1e3
+    return out, stages
+
+
+class Samples:
+    """Per-stage tick times [ms], QP iterations and statuses, after the warm-up."""
+
+    WARM_UP = 500  # ticks
+
+    def __init__(self):
+        self.stages: dict[str, list[float]] = {}
+        self.iterations: list[int] = []
+        self.statuses: Counter = Counter()
+
+    def add(self, k: int, out, stages: dict[str, float]) -> None:
+        if k <= self.WARM_UP:
+            return
+        for stage, ms in stages.items():
+            self.stages.setdefault(stage, []).append(ms)
+        self.iterations.append(out.status.qp_iterations)
+        self.statuses[QPStatus(out.status.qp_status).name] += 1
+
+
+def closed_loop(seconds: float, vx: float):
+    """Walk with MuJoCo stepped between ticks; returns (samples, [(message, walk)], torques)."""
     robot = load_model()
-    core = Quickster(robot)
+    core, node_codec = Quickster(robot), codec(robot)
     m = mujoco.MjModel.from_xml_path(str(robot.files.scene_path))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
     mujoco.mj_forward(m, d)
     foot_geoms = {s: m.geom(f"{s}_sole_geom").id for s in SIDES}
-    check = validate.make_state_estimate(robot.joint_names)
-    decoder = wire.StateEstimateDecoder(robot.joint_names)
-    command_encoder, status_encoder = wire.JointCommandEncoder(robot.joint_names), messages.StatusEncoder()
-    samples: dict[str, list[float]] = {}
-    iterations: list[int] = []
-    statuses: Counter = Counter()
+    samples, inputs, taus = Samples(), [], []
     for k in range(int(seconds * 1000)):
-        data = estimate_message(m, d, robot.joint_names, foot_geoms)
-        t0, cpu0 = time.perf_counter(), time.thread_time()
-        msg = decoder.decode(data)
-        check(msg)
-        state = from_message(msg, "estimate")
-        t_in = time.perf_counter()
-        out = core.step(state, WalkingRequest(walk=d.time > 1.0, v=np.array([vx, 0.0, 0.0])))
-        t_core = time.perf_counter()
-        messages.joint_command(command_encoder, out, msg.utime, msg.utime)
-        status_encoder.encode(out.status, 0.0, {})
-        t_out, cpu_out = time.perf_counter(), time.thread_time()
-        if k > 500:  # skip warm-up
-            for stage, ms in core.timing.last.items():
-                samples.setdefault(stage, []).append(ms)
-            samples.setdefault("io", []).append(((t_in - t0) + (t_out - t_core)) * 1e3)
-            samples.setdefault("total", []).append((t_out - t0) * 1e3)
-            samples.setdefault("total_cpu", []).append((cpu_out - cpu0) * 1e3)
-            iterations.append(out.status.qp_iterations)
-            statuses[QPStatus(out.status.qp_status).name] += 1
+        data, walk = estimate_message(m, d, robot.joint_names, foot_geoms), d.time > 1.0
+        out, stages = tick(core, node_codec, data, walk, vx)
+        samples.add(k, out, stages)
+        inputs.append((data, walk))
+        taus.append(out.tau)
         d.ctrl[:] = out.tau if not out.damping else -out.kd * d.qvel[6:]
         for _ in range(2):
             mujoco.mj_step(m, d)
     if d.qpos[2] < 0.6:
         print(f"warning: the robot fell at t = {d.time:.2f} s; timings include the fall")
-    return samples, iterations, statuses
+    return samples, inputs, np.array(taus)
+
+
+def replay(inputs, vx: float):
+    """A fresh core fed the recorded messages back to back; returns (samples, torques)."""
+    robot = load_model()
+    core, node_codec = Quickster(robot), codec(robot)
+    samples, taus = Samples(), []
+    for k, (data, walk) in enumerate(inputs):
+        out, stages = tick(core, node_codec, data, walk, vx)
+        samples.add(k, out, stages)
+        taus.append(out.tau)
+    return samples, np.array(taus)
+
+
+def report(title: str, samples: Samples) -> None:
+    print(f"{title} ({len(samples.stages['total'])} ticks), ms:")
+    print(f"  {'stage':14s} {'p50':>7s} {'p99':>7s} {'max':>7s}")
+    for stage, values in samples.stages.items():
+        v = np.array(values)
+        print(f"  {stage:14s} {np.percentile(v, 50):7.3f} {np.percentile(v, 99):7.3f} {v.max():7.3f}")
+    it = np.array(samples.iterations)
+    print(f"QP iterations p50 {np.percentile(it, 50):.0f}, p99 {np.percentile(it, 99):.0f}, max {it.max()}; "
+          f"status {dict(samples.statuses)}")
 
 
 def main() -> None:
@@ -95,15 +156,13 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--vx", type=float, default=0.5)
     args = parser.parse_args()
-    samples, iterations, statuses = run(args.seconds, args.vx)
-    print(f"controller tick, walking at {args.vx} m/s ({len(samples['total'])} ticks), ms:")
-    print(f"  {'stage':14s} {'p50':>7s} {'p99':>7s} {'max':>7s}")
-    for stage, values in samples.items():
-        v = np.array(values)
-        print(f"  {stage:14s} {np.percentile(v, 50):7.3f} {np.percentile(v, 99):7.3f} {v.max():7.3f}")
-    it = np.array(iterations)
-    print(f"QP iterations p50 {np.percentile(it, 50):.0f}, p99 {np.percentile(it, 99):.0f}, max {it.max()}; "
-          f"status {dict(statuses)}")
+    loop, inputs, taus = closed_loop(args.seconds, args.vx)
+    report(f"controller tick, walking at {args.vx} m/s, closed loop (MuJoCo between ticks)", loop)
+    again, taus_again = replay(inputs, args.vx)
+    report("replay of the same ticks (nothing between ticks)", again)
+    diff = np.abs(taus_again - taus).max(axis=1)
+    print(f"replay vs closed loop, per-tick max |Δτ| [N m]: p50 {np.percentile(diff, 50):.3g}, "
+          f"max {diff.max():.3g} (0 or rounding: the same computation)")
 
 
 if __name__ == "__main__":

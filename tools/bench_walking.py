@@ -4,13 +4,19 @@
     python tools/bench_walking.py top-speed [--speeds 1.0,1.2,1.4,1.6] [--duration 20]
     python tools/bench_walking.py height-accel [--vx 0.7]
     python tools/bench_walking.py energy [--vx 0.7]          # rolling contact on vs off
+    python tools/bench_walking.py straight-legs [--speeds 0.3,0.5,0.7]
 
 top-speed: walks at each speed for the duration (ramping at the controller's slew limit), and
 reports the mean speed over the second half and whether it fell. height-accel: the peak CoM
 height acceleration over the steady window (the paper: < 0.1 g at 0.7 m/s). energy: the paper's
 rolling-contact comparison — RMS joint mechanical power (all joints; hip, knee, ankle pitch) and
 the positive / negative work of the CoM's forward kinetic energy per step, over the steady
-window, with rolling contact on and off. Prints tables; asserts nothing.
+window, with rolling contact on and off. straight-legs: the paper's straight-leg comparison (Fig.
+rms_power_comparison) against bent-knee walks of the same controller (walking.height_control =
+"pelvis_height": a constant pelvis height instead of the stance leg length) — the sum over
+joints of each joint's RMS mechanical power (all joints; hip pitch, knee, ankle pitch), with the
+mean pelvis height, the stance knee angle and the peak CoM height acceleration. Prints tables;
+asserts nothing.
 """
 
 from __future__ import annotations
@@ -121,6 +127,65 @@ def energy(args) -> None:
         print(f"  {key:32s}" + "".join(f"{rows[k][key]:14.3f}" for k in rows))
 
 
+HEIGHT_VARIANTS = {  # name: controller overrides
+    "leg length": (),
+    "leg length, task weight 300": ("wbc.weights.leg_length=300",),
+    "bent knees, standing height": ('walking.height_control="pelvis_height"',),
+    "bent knees, 3 cm lower": ('walking.height_control="pelvis_height"',
+                               "walking.baseline_pelvis_height=0.93"),
+}
+JOINT_GROUPS = {"all": ("",), "hip pitch": ("hip_pitch",), "knee": ("knee",), "ankle pitch": ("ankle_pitch",)}
+
+
+def gait_metrics(out: Path, summary: dict, names: list[str]) -> dict:
+    """Σ_j RMS(τ_j q̇_j) per joint group [W], mean pelvis height [m], mean of the straighter
+    knee (the stance leg's, in single support) [rad] over the steady window."""
+    window = tuple(summary["steady_window_s"])
+    power, z, knee = [], [], []
+    knees = [i for i, n in enumerate(names) if n.endswith("knee")]
+    for event in lcm.EventLog(str(out / "log.lcm"), "r"):
+        if event.channel not in ("ROBOT_STATE", "SIM_TRUTH"):
+            continue
+        m = (lcmtypes.robot_state_t if event.channel == "ROBOT_STATE" else lcmtypes.sim_truth_t).decode(event.data)
+        if not window[0] <= m.utime * 1e-6 <= window[1]:
+            continue
+        if event.channel == "ROBOT_STATE":
+            power.append(np.array(m.tau_measured) * np.array(m.qd))
+            knee.append(min(m.q[i] for i in knees))
+        else:
+            z.append(m.base_position_in_world[2])
+    rms = np.sqrt(np.mean(np.array(power) ** 2, axis=0))
+    row = {f"RMS power, {g} [W]": float(sum(rms[i] for i, n in enumerate(names) if n.endswith(ends)))
+           for g, ends in JOINT_GROUPS.items()}
+    return {"achieved vx [m/s]": summary["achieved"]["vx"], **row, "pelvis height [m]": float(np.mean(z)),
+            "straighter knee [rad]": float(np.mean(knee)),
+            "peak CoM z accel [g]": summary["max_com_height_accel_g"]}
+
+
+def straight_legs(args) -> None:
+    from quickster_hil.model import load_model
+
+    names = list(load_model().joint_names)
+    speeds = [float(v) for v in args.speeds.split(",")]
+    cases = {(v, k): extra for v in speeds for k, extra in HEIGHT_VARIANTS.items()}
+    with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
+        folder = {c: Path(tmp) / f"v{c[0]}_{i}" for i, c in enumerate(cases)}
+        jobs = {c: pool.submit(run_walk, folder[c], c[0], args.duration,
+                               *[a for o in extra for a in ("--controller-set", o)]) for c, extra in cases.items()}
+        for v in speeds:
+            print(f"walking {v} m/s, steady window:")
+            print(f"  {'':28s}" + "".join(f"{k:>30s}" for k in HEIGHT_VARIANTS))
+            rows = {}
+            for k in HEIGHT_VARIANTS:
+                s = jobs[(v, k)].result()
+                rows[k] = {"fell at [s]": s["fall_time_s"] if s["fell"] else float("nan")}
+                if not s["fell"]:
+                    rows[k].update(gait_metrics(folder[(v, k)], s, names))
+            keys = max(rows.values(), key=len)
+            for key in keys:
+                print(f"  {key:28s}" + "".join(f"{rows[k].get(key, float('nan')):30.3f}" for k in rows))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
@@ -129,6 +194,11 @@ def main() -> None:
     p.add_argument("--duration", type=float, default=20.0)
     p.add_argument("--jobs", type=int, default=2)
     p.set_defaults(fn=top_speed)
+    p = sub.add_parser("straight-legs")
+    p.add_argument("--speeds", default="0.3,0.5,0.7")
+    p.add_argument("--duration", type=float, default=20.0)
+    p.add_argument("--jobs", type=int, default=2)
+    p.set_defaults(fn=straight_legs)
     for name, fn in (("height-accel", height_accel), ("energy", energy)):
         p = sub.add_parser(name)
         p.add_argument("--vx", type=float, default=0.7)
