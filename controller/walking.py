@@ -46,7 +46,7 @@ class WalkingConfig:
     follow_stance_foot: str = "estimate"
     trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
     # Height control: "leg_length" (the paper: the stance leg's length machine, straight legs) or
-    # "pelvis_height", a bent-knee baseline for the straight-leg comparison
+    # "pelvis_height", a constant-height baseline for the straight-leg comparison
     # (tools/bench_walking.py straight-legs): the pelvis held at a constant height above the
     # stance sole, like the paper's baseline controller's constant CoM height.
     height_control: str = "leg_length"
@@ -204,7 +204,7 @@ class Walker:
 
     def _height(self, refs: WbcReferences, terms, stance: str, phase: GaitPhase, x_com_to_foot: float) -> None:
         """The stance leg's length acceleration l̈_des (paper §Height Control), or for the
-        bent-knee baseline a pelvis height z_des = z_stance sole + baseline_pelvis_height [m]."""
+        constant-height baseline a pelvis height z_des = z_stance sole + baseline_pelvis_height [m]."""
         if self.config.height_control == "pelvis_height":
             refs.pelvis_height = float(self.hold[stance].p[2]) + self.baseline_pelvis_height
         else:

@@ -10,16 +10,15 @@ leaves out the time the OS gave to other processes on a shared machine), then th
 iteration counts and statuses. Benchmark only: it asserts nothing.
 
 Two passes over the same ticks:
-- closed loop: the tick above, with two MuJoCo steps in the same thread between ticks. MuJoCo
-  evicts the controller's code and data from the CPU caches, so every tick starts cold (here
-  this about doubles the tick): a controller sharing its core with the sim.
-- replay: a fresh core fed the closed loop's STATE_ESTIMATE bytes, with nothing between ticks:
-  a controller process with a core of its own, as on a robot. The core is deterministic, so it
-  computes the same torques: the bench prints the difference, 0 in most runs. In some runs the
-  first tick already differs by ~1e-13 N m (numpy's products can round differently with memory
-  alignment) and the warm-started QP carries that on, up to ~0.2 N m at a contact switch.
-
-    python tools/bench_controller.py [--seconds 10] [--vx 0.5]
+- closed loop: the tick above, with two MuJoCo steps in the same thread between ticks (a
+  controller sharing its core, and its CPU caches, with the sim).
+- replay: a fresh core fed the closed loop's STATE_ESTIMATE bytes, with nothing between ticks
+  (a controller process with a core of its own, as on a robot). The core is deterministic, so
+  it computes the same torques: the bench prints the difference, 0 in most runs. In some runs
+  the first tick already differs by ~1e-13 N m (numpy's products can round differently with
+  memory alignment) and the warm-started QP carries that on, up to ~0.2 N m at a contact switch.
+On 2026-12-21 the replay's p50 was 0.86–0.95 ms against the closed loop's 0.89–1.04 ms in
+back-to-back runs: on this host the run-to-run noise (±30 %) is larger than the difference.
 """
 
 from __future__ import annotations

@@ -11,12 +11,12 @@ reports the mean speed over the second half and whether it fell. height-accel: t
 height acceleration over the steady window (the paper: < 0.1 g at 0.7 m/s). energy: the paper's
 rolling-contact comparison — RMS joint mechanical power (all joints; hip, knee, ankle pitch) and
 the positive / negative work of the CoM's forward kinetic energy per step, over the steady
-window, with rolling contact on and off. straight-legs: the paper's straight-leg comparison (Fig.
-rms_power_comparison) against bent-knee walks of the same controller (walking.height_control =
-"pelvis_height": a constant pelvis height instead of the stance leg length) — the sum over
-joints of each joint's RMS mechanical power (all joints; hip pitch, knee, ankle pitch), with the
-mean pelvis height, the stance knee angle and the peak CoM height acceleration. Prints tables;
-asserts nothing.
+window, with rolling contact on and off. straight-legs: the paper's straight-leg
+comparison (Fig. rms_power_comparison) against walks of the same controller at a constant pelvis
+height (walking.height_control = "pelvis_height" instead of the stance leg length; at the
+standing height and 3 cm lower) — the sum over joints of each joint's RMS mechanical power (all
+joints; hip pitch, knee, ankle pitch), with the mean pelvis height, the stance knee angle and
+the peak CoM height acceleration. Prints tables; asserts nothing.
 """
 
 from __future__ import annotations
@@ -130,8 +130,8 @@ def energy(args) -> None:
 HEIGHT_VARIANTS = {  # name: controller overrides
     "leg length": (),
     "leg length, task weight 300": ("wbc.weights.leg_length=300",),
-    "bent knees, standing height": ('walking.height_control="pelvis_height"',),
-    "bent knees, 3 cm lower": ('walking.height_control="pelvis_height"',
+    "constant height, standing": ('walking.height_control="pelvis_height"',),
+    "constant height, 3 cm lower": ('walking.height_control="pelvis_height"',
                                "walking.baseline_pelvis_height=0.93"),
 }
 JOINT_GROUPS = {"all": ("",), "hip pitch": ("hip_pitch",), "knee": ("knee",), "ankle pitch": ("ankle_pitch",)}

@@ -1,4 +1,4 @@
-"""Height control while walking: the stance leg length (the paper, default) or the bent-knee
+"""Height control while walking: the stance leg length (the paper, default) or the constant-height
 baseline's constant pelvis height above the stance sole (walking.height_control)."""
 
 import numpy as np
