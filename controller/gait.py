@@ -31,7 +31,9 @@ class GaitConfig:
     swing_duration: float = 0.55  # T_ss, s at or below `slow_speed` (IHMC default)
     # Faster walking takes quicker steps: T_ss falls linearly from swing_duration at slow_speed
     # to fast_swing_duration at fast_speed (|vx| commanded), fixed per step at lift-off.
-    fast_swing_duration: float = 0.30  # s (measured: 1.2 m/s walks; with 0.40 only 1.0 m/s does)
+    # s (measured: with 0.40 only 1.0 m/s walks, with 0.30 1.4 m/s; 0.25, with the fast λ and
+    # touchdown speed, walks 1.5 m/s; 0.27 and 0.23 did not)
+    fast_swing_duration: float = 0.25
     slow_speed: float = 0.5  # m/s
     fast_speed: float = 1.5  # m/s
     double_support_fraction: float = 0.05  # T_ds / T_ss (IHMC default)

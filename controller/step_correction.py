@@ -33,8 +33,9 @@ class StepCorrectionConfig:
     speed_gain: float = 0.25  # K_v, per step (on the relative speed error)
     # Fast walking's stride speed varies from stride to stride, and g would swing with it (at
     # 1.4 m/s with K_v = 0.25, 3 of 7 runs fell): K_v falls linearly to fast_speed_gain between
-    # these forward speeds (|vx| commanded, m/s).
-    fast_speed_gain: float = 0.1
+    # these forward speeds (|vx| commanded, m/s). At 1.5 m/s the ratio still wound up with 0.1
+    # (g 1.00 → 1.22, asking ever longer steps); 0.05 walks.
+    fast_speed_gain: float = 0.05
     fast_speeds: tuple[float, float] = (1.0, 1.3)
     width_gain: float = 0.25  # K_μ, per step
     min_speed: float = 0.1  # m/s, the speed ratio of an axis is learned only above this

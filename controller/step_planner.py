@@ -15,6 +15,7 @@ import numpy as np
 
 from controller import alip
 from controller.gait import GaitConfig
+from controller.speed_schedule import by_speed
 from controller.rolling_contact import RollingContactConfig, effective_omega, predict_rolling
 from quickster_hil.config import check
 
@@ -23,6 +24,14 @@ from quickster_hil.config import check
 class AlipConfig:
     dz: float = 0.95  # Δz, m (IHMC default pendulum height)
     lam: float = 0.0  # λ, closed-loop pole; 0 = deadbeat (IHMC default)
+    # Fast walking: λ rises linearly from `lam` at fast_lam_speeds[0] to `fast_lam` at
+    # fast_lam_speeds[1] (|vx| commanded, m/s), fixed per step at lift-off. Deadbeat placement
+    # over-corrects a fast gait whose real pendulum departs from the ALIP (touchdown losses,
+    # knee saturation): at 1.5 m/s a period-2 limp (step lengths 0.09 / 0.65 m by 10.5 s) grows
+    # until a fall; a slower pole damps it. Slow walking keeps the deadbeat push recovery (with
+    # λ = 0.6 at every speed the four-push test at 0.5 m/s fell on the estimator). 0: off.
+    fast_lam: float = 0.6
+    fast_lam_speeds: tuple[float, float] = (1.0, 1.4)
     offsets: str = "exact"  # "exact" (periodic-orbit offsets) | "paper" (Eq. step-offset)
     # How the sagittal prediction accounts for the rolling CoP (when rolling contact is on):
     # "piecewise": exact propagation with r = clip(α x, heel, toe) (rolling_contact.predict_rolling);
@@ -35,6 +44,9 @@ class AlipConfig:
 
     def __post_init__(self) -> None:
         check(0.0 <= self.lam < 1.0, "alip.lam", "must be in [0, 1)")
+        check(0.0 <= self.fast_lam < 1.0, "alip.fast_lam", "must be in [0, 1)")
+        check(0.0 <= self.fast_lam_speeds[0] < self.fast_lam_speeds[1], "alip.fast_lam_speeds",
+              "must be two increasing speeds >= 0")
         check(0.3 < self.dz < 2.0, "alip.dz", "must be in (0.3, 2) m")
         check(self.offsets in ("exact", "paper"), "alip.offsets", "must be 'exact' or 'paper'")
         check(self.rolling_prediction in ("piecewise", "effective_omega", "none"), "alip.rolling_prediction",
@@ -59,7 +71,16 @@ class StepPlanner:
         self.cop_limits = cop_limits  # m, rolling CoP range along the sole (heel, toe), sole frame
         self.piecewise = rolling.enabled and alip_config.rolling_prediction == "piecewise"
         self.T = gait.T
+        self.lam = alip_config.lam
         self.set_height(alip_config.dz)
+
+    def set_speed(self, vx: float) -> None:
+        """λ of the step being planned, for the commanded forward speed |vx| (AlipConfig.fast_lam)."""
+        c = self.config
+        lam = c.lam if c.fast_lam == 0.0 else by_speed(vx, c.fast_lam_speeds, c.lam, c.fast_lam)
+        if lam != self.lam:
+            self.lam = lam
+            self.set_height(self.dz)
 
     def set_step_time(self, T: float) -> None:
         """T of the step being planned: k_p and the offsets depend on it."""
@@ -79,11 +100,11 @@ class StepPlanner:
         omega_x = effective_omega(omega, rolling) if effective else omega
         omega_y = effective_omega(omega, rolling) if effective and rolling.lateral else omega
         self.omega = np.array([omega_x, omega_y])  # [sagittal, lateral] ω, 1/s
-        self.k_p = np.array([alip.touchdown_gain(w, self.T, alip_config.lam) for w in self.omega])
+        self.k_p = np.array([alip.touchdown_gain(w, self.T, self.lam) for w in self.omega])
 
     def offsets(self, v_d: np.ndarray, step_width: float, swing_side: str) -> tuple[float, float, float]:
         """(Δξ_sp(ẋ_d), Δξ_sp(ẏ_d), ±Δξ_sw): the width offset's sign alternates with the side."""
-        (w_x, w_y), T, lam = self.omega, self.T, self.config.lam
+        (w_x, w_y), T, lam = self.omega, self.T, self.lam
         if self.config.offsets == "paper":
             sp = [alip.speed_offset_paper(v, w, T) for v, w in zip(v_d[:2], (w_x, w_y))]
             sw = alip.step_width_offset_paper(step_width, w_y, T)

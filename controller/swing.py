@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller.speed_schedule import by_speed
 from controller.wbc.references import FrameReference
 from quickster_hil.config import check
 from quickster_hil.rotations import rotation_z
@@ -22,6 +23,12 @@ from quickster_hil.rotations import rotation_z
 class SwingConfig:
     height: float = 0.09  # m, apex above the touchdown height (IHMC default)
     touchdown_speed: float = 0.3  # m/s, downward foot speed at nominal touchdown
+    # Fast walking: touchdown_speed rises linearly to fast_touchdown_speed between
+    # fast_touchdown_speeds (|vx| commanded, m/s), fixed per swing at lift-off. At 1.5 m/s the
+    # 0.25 s swing otherwise hovers a few cm over the floor past its nominal end (late touchdown,
+    # the CoM vaulting higher meanwhile). 0: off.
+    fast_touchdown_speed: float = 0.5  # m/s
+    fast_touchdown_speeds: tuple[float, float] = (1.0, 1.4)
     freeze_fraction: float = 0.85  # the target stops moving after this fraction of swing
     early_contact_fraction: float = 0.5  # contact after this fraction of swing = touchdown
     max_extension: float = 0.25  # s, longest late extension before touchdown is forced
@@ -77,14 +84,17 @@ class SwingTrajectory:
 
     MIN_HORIZON = 0.02  # s, never re-plan over a shorter horizon (accelerations would blow up)
 
-    def __init__(self, config: SwingConfig, p_start: np.ndarray, yaw_start: float, duration: float):
+    def __init__(self, config: SwingConfig, p_start: np.ndarray, yaw_start: float, duration: float,
+                 vx: float = 0.0):
         self.config, self.duration = config, duration
+        self.touchdown_speed = config.touchdown_speed if config.fast_touchdown_speed == 0.0 else \
+            by_speed(vx, config.fast_touchdown_speeds, config.touchdown_speed, config.fast_touchdown_speed)
         self.p_start = np.asarray(p_start, dtype=float).copy()
         z0 = self.p_start[2]
         start = np.array([self.p_start[0], self.p_start[1], yaw_start])
         zero = np.zeros(3)
         self._xy_yaw = quintic(start, zero, zero, start, zero, zero, duration)
-        self._t_plan = 0.0
+        self._t_plan, self._horizon = 0.0, duration
         self._z = quintic(z0, 0.0, 0.0, z0 + config.height, 0.0, 0.0, 0.5 * duration)
         self._z_t0, self._z_descending = 0.0, False
         self.target = np.array([self.p_start[0], self.p_start[1], self.p_start[2], yaw_start])
@@ -108,7 +118,10 @@ class SwingTrajectory:
 
     def update(self, t: float, p_target: np.ndarray, yaw_target: float) -> FrameReference:
         """Reference at swing time t toward the current target (world x, y, z, yaw)."""
-        xy_yaw = evaluate(self._xy_yaw, t - self._t_plan)
+        # Never past the plan's own horizon: a quintic extrapolated beyond its end point runs
+        # off (late touchdown, t > duration - MIN_HORIZON: metres within 0.05 s); at the horizon
+        # it sits on the target at rest.
+        xy_yaw = evaluate(self._xy_yaw, min(t - self._t_plan, self._horizon))
         if t < self.config.freeze_fraction * self.duration:
             yaw_now = float(xy_yaw[0][2])
             yaw_target = yaw_now + wrap_angle(yaw_target - yaw_now)  # turn the short way round
@@ -116,22 +129,21 @@ class SwingTrajectory:
         horizon = self.duration - t
         if horizon > self.MIN_HORIZON:
             self._xy_yaw = quintic(*xy_yaw, self.target[[0, 1, 3]], _ZERO3, _ZERO3, horizon)
-            self._t_plan = t
+            self._t_plan, self._horizon = t, horizon
         z, vz, az = self._height(t)
         return self._reference(xy_yaw, (z, vz, az))
 
     def _height(self, t: float) -> tuple[float, float, float]:
-        c = self.config
         if t >= self.duration:  # late: keep descending until contact
             z_td = self.target[2]
-            return z_td - c.touchdown_speed * (t - self.duration), -c.touchdown_speed, 0.0
+            return z_td - self.touchdown_speed * (t - self.duration), -self.touchdown_speed, 0.0
         z, vz, az = (float(w) for w in evaluate(self._z, t - self._z_t0))
         if not self._z_descending and t >= 0.5 * self.duration:
             self._z_descending = True
         if self._z_descending:
             horizon = self.duration - t
             if horizon > self.MIN_HORIZON:
-                self._z = quintic(z, vz, az, self.target[2], -c.touchdown_speed, 0.0, horizon)
+                self._z = quintic(z, vz, az, self.target[2], -self.touchdown_speed, 0.0, horizon)
                 self._z_t0 = t
         return z, vz, az
 

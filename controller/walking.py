@@ -115,10 +115,12 @@ class Walker:
         self.leg_length.touchdown(self.legs.kinematics(terms, stance).l, float(v_cmd[0]))
         self.swing = None
 
-    def on_lift_off(self, terms: RigidBodyTerms, swing: str, swing_duration: float) -> None:
+    def on_lift_off(self, terms: RigidBodyTerms, swing: str, swing_duration: float, vx: float = 0.0) -> None:
+        """vx: the commanded forward speed, which sets this step's λ and touchdown speed."""
         f = terms.frame(self.robot.sole_frame[swing])
         self.swing = SwingTrajectory(self.config.swing, f.p_in_world, yaw_of(f.R_world_frame),
-                                     swing_duration)
+                                     swing_duration, float(vx))
+        self.planner.set_speed(float(vx))
         self.hold.pop(swing, None)
 
     def references(self, terms: RigidBodyTerms, phase: GaitPhase, v_d: np.ndarray,
@@ -151,7 +153,7 @@ class Walker:
     def _single_support(self, terms, phase: GaitPhase, v_d, step_width, q_posture) -> WbcReferences:
         stance, swing = phase.stance, phase.swing
         if self.swing is None:
-            self.on_lift_off(terms, swing, phase.swing_duration)
+            self.on_lift_off(terms, swing, phase.swing_duration, v_d[0])
         self.planner.set_step_time(phase.T)
         hold = self.hold[stance]
         k_com = terms.hg[3:]

@@ -73,3 +73,12 @@ def test_the_swing_foot_never_crosses_under_the_stance_foot():
     assert plan.clamp_error > 0.0
     far = p.plan(*state(0.6, 0.0, 2.0, 0.0), 0.0, 0.3, np.zeros(3), 0.275, "left")
     assert abs(far.touchdown_in_world[0]) <= g.max_step_length + 1e-12
+
+
+@pytest.mark.parametrize("vx, lam", [(0.5, 0.0), (1.0, 0.0), (1.2, 0.3), (1.4, 0.6), (2.0, 0.6)])
+def test_fast_walking_places_the_pole_at_the_scheduled_lambda(vx, lam):
+    """k_p follows λ(|vx|): the closed-loop step-to-step map then has eigenvalue λ."""
+    p = planner(lam=0.0, fast_lam=0.6, fast_lam_speeds=(1.0, 1.4))
+    p.set_speed(vx)
+    assert p.lam == pytest.approx(lam)
+    np.testing.assert_allclose(p.k_p, [alip.touchdown_gain(w, p.T, lam) for w in p.omega], rtol=1e-12)

@@ -76,3 +76,23 @@ def test_a_shifted_swing_is_the_same_curve_moved_by_d(t_shift):
         if t >= t_shift:
             np.testing.assert_allclose(b.p, a.p + d, atol=1e-9)
             np.testing.assert_allclose(np.r_[b.v, b.a, b.omega], np.r_[a.v, a.a, a.omega], atol=1e-7)
+
+
+def test_a_late_touchdown_holds_the_target_instead_of_extrapolating_the_plan():
+    """Past the nominal touchdown the foot keeps descending at the touchdown speed, and x, y,
+    yaw stay on the target at rest (the last plan ends MIN_HORIZON before touchdown)."""
+    duration, target = 0.3, np.array([0.4, -0.2, 0.0])
+    swing = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, duration)
+    for k in range(int(0.5 / 0.001)):  # 0.2 s late
+        ref = swing.update(k * 0.001, target, 0.1)
+        if k * 0.001 > duration:
+            np.testing.assert_allclose(ref.p[:2], target[:2], atol=1e-3)
+            np.testing.assert_allclose(ref.v[:2], 0.0, atol=1e-6)
+            assert np.arctan2(ref.R[1, 0], ref.R[0, 0]) == pytest.approx(0.1, abs=1e-3)
+            assert ref.v[2] == pytest.approx(-SwingConfig().touchdown_speed)
+
+
+@pytest.mark.parametrize("vx, expected", [(0.5, 0.3), (1.0, 0.3), (1.2, 0.4), (1.4, 0.5), (-1.6, 0.5)])
+def test_the_touchdown_speed_rises_with_the_commanded_forward_speed(vx, expected):
+    config = SwingConfig(touchdown_speed=0.3, fast_touchdown_speed=0.5, fast_touchdown_speeds=(1.0, 1.4))
+    assert SwingTrajectory(config, np.zeros(3), 0.0, 0.3, vx).touchdown_speed == pytest.approx(expected)
