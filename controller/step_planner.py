@@ -29,7 +29,7 @@ class AlipConfig:
     # over-corrects a fast gait whose real pendulum departs from the ALIP (touchdown losses,
     # knee saturation): at 1.5 m/s a period-2 limp (step lengths 0.09 / 0.65 m by 10.5 s) grows
     # until a fall; a slower pole damps it. Slow walking keeps the deadbeat push recovery (with
-    # λ = 0.6 at every speed the four-push test at 0.5 m/s fell on the estimator). 0: off.
+    # λ = 0.6 at every speed the four-push test at 0.5 m/s fell on the estimator). = lam: off.
     fast_lam: float = 0.6
     fast_lam_speeds: tuple[float, float] = (1.0, 1.4)
     offsets: str = "exact"  # "exact" (periodic-orbit offsets) | "paper" (Eq. step-offset)
@@ -77,7 +77,7 @@ class StepPlanner:
     def set_speed(self, vx: float) -> None:
         """λ of the step being planned, for the commanded forward speed |vx| (AlipConfig.fast_lam)."""
         c = self.config
-        lam = c.lam if c.fast_lam == 0.0 else by_speed(vx, c.fast_lam_speeds, c.lam, c.fast_lam)
+        lam = by_speed(vx, c.fast_lam_speeds, c.lam, c.fast_lam)
         if lam != self.lam:
             self.lam = lam
             self.set_height(self.dz)

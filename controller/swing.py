@@ -26,7 +26,7 @@ class SwingConfig:
     # Fast walking: touchdown_speed rises linearly to fast_touchdown_speed between
     # fast_touchdown_speeds (|vx| commanded, m/s), fixed per swing at lift-off. At 1.5 m/s the
     # 0.25 s swing otherwise hovers a few cm over the floor past its nominal end (late touchdown,
-    # the CoM vaulting higher meanwhile). 0: off.
+    # the CoM vaulting higher meanwhile). = touchdown_speed: off.
     fast_touchdown_speed: float = 0.5  # m/s
     fast_touchdown_speeds: tuple[float, float] = (1.0, 1.4)
     freeze_fraction: float = 0.85  # the target stops moving after this fraction of swing
@@ -87,8 +87,8 @@ class SwingTrajectory:
     def __init__(self, config: SwingConfig, p_start: np.ndarray, yaw_start: float, duration: float,
                  vx: float = 0.0):
         self.config, self.duration = config, duration
-        self.touchdown_speed = config.touchdown_speed if config.fast_touchdown_speed == 0.0 else \
-            by_speed(vx, config.fast_touchdown_speeds, config.touchdown_speed, config.fast_touchdown_speed)
+        self.touchdown_speed = by_speed(vx, config.fast_touchdown_speeds, config.touchdown_speed,
+                                        config.fast_touchdown_speed)  # m/s, downward at touchdown
         self.p_start = np.asarray(p_start, dtype=float).copy()
         z0 = self.p_start[2]
         start = np.array([self.p_start[0], self.p_start[1], yaw_start])
