@@ -13,48 +13,25 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as futures
-import json
-import socket
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+import trials
+
 DURATION_S = 0.1  # s, push duration
 SURVIVAL_S = 3.0  # s after the push
 
 
-def free_url() -> str:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("", 0))
-        return f"udpm://239.255.76.67:{s.getsockname()[1]}?ttl=0"
-
-
 def survives(args, direction: float, impulse: float, tmp: Path) -> bool:
-    out = tmp / f"d{direction:g}_j{impulse:.2f}"
-    force = impulse / DURATION_S
-    cmd = [sys.executable, "-m", "quickster_hil", "run", "walk", "--vx", str(args.vx), "--out", str(out),
-           "--duration", str(args.push_time + DURATION_S + SURVIVAL_S + 0.5), "--lcm-url", free_url(),
-           "--push", f"{args.push_time},{force},{direction},{DURATION_S}", "--quiet", "--no-recorder",
-           "--state-source", args.state_source]
-    subprocess.run(cmd, cwd=ROOT, timeout=1800, check=False)
-    summary = json.loads((out / "summary.json").read_text())
+    push = f"{args.push_time},{impulse / DURATION_S},{direction},{DURATION_S}"
+    summary = trials.walk(tmp / f"d{direction:g}_j{impulse:.2f}", args.vx,
+                          args.push_time + DURATION_S + SURVIVAL_S + 0.5, args.state_source, "--push", push)
     return not summary["fell"]
 
 
 def bisect(args, direction: float, tmp: Path) -> tuple[float, float]:
     """(largest survived, smallest failed) impulse [N s]."""
-    lo, hi = 0.0, args.max_impulse
-    if survives(args, direction, hi, tmp):
-        return hi, float("inf")
-    for _ in range(args.iterations):
-        mid = 0.5 * (lo + hi)
-        if survives(args, direction, mid, tmp):
-            lo = mid
-        else:
-            hi = mid
-    return lo, hi
+    return trials.bisect(lambda impulse: survives(args, direction, impulse, tmp), args.max_impulse, args.iterations)
 
 
 def main() -> None:
