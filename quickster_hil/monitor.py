@@ -141,6 +141,12 @@ class HeartbeatSeen:
     last: object  # the latest heartbeat_t (the final one once the process has exited)
 
 
+# s: sim times are utime·1e-6, which can fall a rounding error short of an end time given in
+# seconds (10300000·1e-6 = 10.299999999999999 < 10.3): the run then never finished and ended on
+# the stall timeout, as an error. Far below any sim step.
+END_TOLERANCE_S = 1e-6
+
+
 @dataclass
 class Monitor:
     bus: Bus
@@ -172,14 +178,14 @@ class Monitor:
     @property
     def finished(self) -> bool:
         """The sim has reached end_s (the duration, or a fall plus the grace)."""
-        return bool(self.truth_t) and self.truth_t[-1] >= self.end_s
+        return bool(self.truth_t) and self.truth_t[-1] >= self.end_s - END_TOLERANCE_S
 
     def freeze(self) -> None:
         """Keep nothing newer than what is recorded now (the run is over)."""
         self.end_s = min(self.end_s, self.sim_time_s if self.truth_t else -1.0)
 
     def _in_run(self, utime: int) -> bool:
-        return utime * 1e-6 <= self.end_s
+        return utime * 1e-6 <= self.end_s + END_TOLERANCE_S
 
     def _on_truth(self, msg) -> None:
         if not self._in_run(msg.utime):

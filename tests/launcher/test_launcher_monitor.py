@@ -117,3 +117,18 @@ def test_the_first_tick_repeated_while_waiting_for_a_controller_is_kept_once():
     bus.deliver(channels.SIM_TRUTH, truth(0.001))
     assert m.truth_t == [0.0, 0.001]
     assert m.first_truth_wall > waited  # the wall clock of the run starts when the sim does
+
+
+@pytest.mark.parametrize("end_s, fall_at_s", [(10.3, None), (20.0, 8.435)])
+def test_the_run_ends_when_utime_rounds_just_short_of_the_end_time(end_s, fall_at_s):
+    """10300000·1e-6 = 10.299999999999999 < 10.3, and a fall at 8.435 s plus 1 s of grace ends at
+    9.435 s, where 9435000·1e-6 is short by the same rounding: both runs must still finish (they
+    used to run on until the stall timeout and end as errors)."""
+    bus, m = make_monitor(end_s=end_s, grace_s=1.0)
+    for k in range(round(end_s * 1000) + 100):
+        t = k * 1e-3
+        bus.deliver(channels.SIM_TRUTH, truth(t, z=STANDING_HEIGHT if fall_at_s is None or t < fall_at_s else 0.3))
+        if m.finished:
+            break
+    assert m.finished
+    assert m.sim_time_s == pytest.approx(end_s if fall_at_s is None else fall_at_s + 1.0)
