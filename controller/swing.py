@@ -4,7 +4,8 @@ Horizontal position and yaw are quintics re-planned each tick from the trajector
 (p, v, a) to the latest target, so a target that moves late in swing bends the path without
 restarting it (DESIGN §5 pitfall). Height is a quintic to the apex (mid-swing), then to the
 touchdown height with a small downward touchdown speed; past the nominal duration the foot keeps
-descending at that speed until contact is detected (late touchdown, e.g. a terrain drop).
+descending at that speed until contact is detected (late touchdown, e.g. a terrain drop), and
+x/y/yaw follow the step law's live target again (SwingConfig.late_target).
 """
 
 from __future__ import annotations
@@ -32,6 +33,13 @@ class SwingConfig:
     freeze_fraction: float = 0.85  # the target stops moving after this fraction of swing
     early_contact_fraction: float = 0.5  # contact after this fraction of swing = touchdown
     max_extension: float = 0.25  # s, longest late extension before touchdown is forced
+    # Late touchdown (past the nominal duration, still no contact: a terrain drop): "track" lets
+    # the target follow the step law again, x/y/yaw chasing it with a quintic re-planned every
+    # tick over late_horizon; "hold" keeps the target frozen at freeze_fraction. Held, a 5 cm
+    # drop at 0.7 m/s landed the foot 17 cm short and 11 cm narrow of the law's target (the CoM
+    # ran on for the 0.17 s of descent) and the robot fell sideways two steps later.
+    late_target: str = "track"
+    late_horizon: float = 0.1  # s
     # Swing speed-up: when the step law's target is clamped by reach or the no-crossing limit by
     # more than this, the foot lands as early as allowed, so the next step starts sooner.
     speed_up_clamp_distance: float = 0.04  # m
@@ -42,6 +50,9 @@ class SwingConfig:
         check(self.height > 0, "swing.height", "must be > 0")
         check(0.0 < self.freeze_fraction <= 1.0, "swing.freeze_fraction", "must be in (0, 1]")
         check(0.0 <= self.early_contact_fraction < 1.0, "swing.early_contact_fraction", "must be in [0, 1)")
+        check(self.late_target in ("track", "hold"), "swing.late_target", "must be 'track' or 'hold'")
+        check(self.late_horizon > SwingTrajectory.MIN_HORIZON, "swing.late_horizon",
+              f"must be > {SwingTrajectory.MIN_HORIZON} s")
 
 
 def wrap_angle(angle: float) -> float:
@@ -122,11 +133,12 @@ class SwingTrajectory:
         # off (late touchdown, t > duration - MIN_HORIZON: metres within 0.05 s); at the horizon
         # it sits on the target at rest.
         xy_yaw = evaluate(self._xy_yaw, min(t - self._t_plan, self._horizon))
-        if t < self.config.freeze_fraction * self.duration:
+        tracking_late = t >= self.duration and self.config.late_target == "track"
+        if t < self.config.freeze_fraction * self.duration or tracking_late:
             yaw_now = float(xy_yaw[0][2])
             yaw_target = yaw_now + wrap_angle(yaw_target - yaw_now)  # turn the short way round
             self.target = np.array([p_target[0], p_target[1], p_target[2], yaw_target])
-        horizon = self.duration - t
+        horizon = self.config.late_horizon if tracking_late else self.duration - t
         if horizon > self.MIN_HORIZON:
             self._xy_yaw = quintic(*xy_yaw, self.target[[0, 1, 3]], _ZERO3, _ZERO3, horizon)
             self._t_plan, self._horizon = t, horizon

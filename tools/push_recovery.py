@@ -25,7 +25,8 @@ SURVIVAL_S = 3.0  # s after the push
 def survives(args, direction: float, impulse: float, tmp: Path) -> bool:
     push = f"{args.push_time},{impulse / DURATION_S},{direction},{DURATION_S}"
     summary = trials.walk(tmp / f"d{direction:g}_j{impulse:.2f}", args.vx,
-                          args.push_time + DURATION_S + SURVIVAL_S + 0.5, args.state_source, "--push", push)
+                          args.push_time + DURATION_S + SURVIVAL_S + 0.5, args.state_source, "--push", push,
+                          *trials.overrides(args.controller_set))
     return not summary["fell"]
 
 
@@ -42,11 +43,14 @@ def main() -> None:
     parser.add_argument("--max-impulse", type=float, default=80.0)
     parser.add_argument("--state-source", choices=("truth", "estimate"), default="truth")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--controller-set", action="append", default=[], metavar="KEY=VALUE",
+                        help="controller config override for every trial (repeatable), e.g. an ablation")
     args = parser.parse_args()
     directions = [0, 45, 90, 135, 180, 225, 270, 315]
     with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
         results = dict(zip(directions, pool.map(lambda d: bisect(args, d, Path(tmp)), directions)))
-    print(f"largest survived 0.1 s push while walking at {args.vx} m/s ({args.state_source}):")
+    print(f"largest survived 0.1 s push while walking at {args.vx} m/s ({args.state_source}"
+          + "".join(f", {o}" for o in args.controller_set) + "):")
     print(f"  {'direction':>10s} {'survived N s':>13s} {'failed N s':>11s}")
     for d, (lo, hi) in results.items():
         print(f"  {d:>8d}°  {lo:13.1f} {hi:11.1f}")

@@ -2,8 +2,9 @@
 """Largest blind terrain drop survived while walking, by bisection, at several points of the
 step (real stack).
 
-    python tools/terrain_drops.py [--vx 0.7] [--drop-time 7.0] [--offsets 0,0.15,0.3,0.45]
+    python tools/terrain_drops.py [--vx 0.7] [--drop-time 9.0] [--offsets 0,0.15,0.3,0.45]
                                   [--iterations 4] [--max-drop 0.3] [--state-source estimate]
+                                  [--controller-set KEY=VALUE ...]
 
 Each trial is `quickster-hil run walk --terrain T,-DROP`: at sim time T the floor under the
 robot falls by DROP metres at once (the sim moves its floor body), with no warning to the
@@ -32,7 +33,8 @@ SUPPORT = {-1: "none", 0: "double", 1: "left", 2: "right"}
 
 def trial(args, t_drop: float, drop: float, tmp: Path) -> dict:
     out = tmp / f"t{t_drop:g}_d{drop:.4f}"
-    return trials.walk(out, args.vx, t_drop + SURVIVAL_S, args.state_source, "--terrain", f"{t_drop},{-drop}")
+    return trials.walk(out, args.vx, t_drop + SURVIVAL_S, args.state_source, "--terrain", f"{t_drop},{-drop}",
+                       *trials.overrides(args.controller_set))
 
 
 def phase_at(log_path: str, t_s: float) -> str:
@@ -62,17 +64,21 @@ def largest_drop(args, t_drop: float, tmp: Path) -> tuple[float, float, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vx", type=float, default=0.7)
-    parser.add_argument("--drop-time", type=float, default=7.0, help="s of sim time of the first drop time")
+    parser.add_argument("--drop-time", type=float, default=9.0,
+                        help="s of sim time of the first drop time (a 0.7 m/s walk is steady from ~8.5 s)")
     parser.add_argument("--offsets", default="0,0.15,0.3,0.45", help="s after --drop-time, comma-separated")
     parser.add_argument("--iterations", type=int, default=4)
     parser.add_argument("--max-drop", type=float, default=0.3, help="m")
     parser.add_argument("--state-source", choices=("truth", "estimate"), default="estimate")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--controller-set", action="append", default=[], metavar="KEY=VALUE",
+                        help="controller config override for every trial (repeatable), e.g. an ablation")
     args = parser.parse_args()
     times = [args.drop_time + float(o) for o in args.offsets.split(",")]
     with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
         results = dict(zip(times, pool.map(lambda t: largest_drop(args, t, Path(tmp)), times)))
-    print(f"largest survived blind terrain drop while walking at {args.vx} m/s ({args.state_source}):")
+    print(f"largest survived blind terrain drop while walking at {args.vx} m/s ({args.state_source}"
+          + "".join(f", {o}" for o in args.controller_set) + "):")
     print(f"  {'drop at':>8s}  {'gait phase':>16s} {'survived m':>11s} {'failed m':>9s}")
     for t, (lo, hi, phase) in results.items():
         print(f"  {t:7.2f} s  {phase:>16s} {lo:11.3f} {hi:9.3f}")

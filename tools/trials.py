@@ -30,6 +30,11 @@ def walk(out: Path, vx: float, duration_s: float, state_source: str, *extra: str
     return json.loads((out / "summary.json").read_text())
 
 
+def overrides(controller_set: list[str]) -> list[str]:
+    """`--controller-set KEY=VALUE` arguments for `quickster-hil run`."""
+    return [a for kv in controller_set for a in ("--controller-set", kv)]
+
+
 def bisect(survives: Callable[[float], bool], largest: float, iterations: int) -> tuple[float, float]:
     """(largest survived, smallest failed) magnitude in [0, largest], by `iterations` halvings;
     (largest, inf) if `largest` itself is survived."""

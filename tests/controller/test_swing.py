@@ -96,3 +96,22 @@ def test_a_late_touchdown_holds_the_target_instead_of_extrapolating_the_plan():
 def test_the_touchdown_speed_rises_with_the_commanded_forward_speed(vx, expected):
     config = SwingConfig(touchdown_speed=0.3, fast_touchdown_speed=0.5, fast_touchdown_speeds=(1.0, 1.4))
     assert SwingTrajectory(config, np.zeros(3), 0.0, 0.3, vx).touchdown_speed == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("mode", ["track", "hold"])
+def test_a_late_touchdown_follows_a_moving_target_when_tracking(mode):
+    """Past the nominal touchdown (a terrain drop: no contact yet) the step law's target keeps
+    moving with the CoM. "track": x/y chase it smoothly (velocity continuous, one re-planned
+    quintic per tick over late_horizon) and settle on it; "hold": the frozen target stays."""
+    config, duration = SwingConfig(late_target=mode), 0.3
+    swing = SwingTrajectory(config, np.zeros(3), 0.0, duration)
+    target, moved = np.array([0.4, -0.2, 0.0]), np.array([0.4, -0.1, 0.0])
+    refs = [swing.update(k * 0.001, moved if k * 0.001 > duration + 0.01 else target, 0.0)
+            for k in range(int(0.6 / 0.001))]
+    vy = np.array([r.v[1] for r in refs])
+    assert np.abs(np.diff(vy)).max() < 0.05  # m/s per tick: no jump in the reference velocity
+    settled = refs[int((duration + 0.01 + 2 * config.late_horizon) / 0.001)]
+    expected = moved if mode == "track" else target
+    np.testing.assert_allclose(settled.p[:2], expected[:2], atol=2e-3)
+    np.testing.assert_allclose(refs[-1].p[:2], expected[:2], atol=5e-4)
+    assert refs[-1].v[2] == pytest.approx(-config.touchdown_speed)  # still descending to find the floor

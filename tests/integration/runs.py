@@ -23,14 +23,15 @@ class Run:
     exit_code: int
 
     def truth(self) -> dict[str, np.ndarray]:
-        """SIM_TRUTH from the LCM log: t [s], com [m], base_position [m]."""
+        """SIM_TRUTH from the LCM log: t [s], com [m], base_position [m], terrain [m] (floor height)."""
         rows = []
         for event in lcm.EventLog(str(self.out / "log.lcm"), "r"):
             if event.channel == "SIM_TRUTH":
                 msg = lcmtypes.sim_truth_t.decode(event.data)
-                rows.append((msg.utime * 1e-6, *msg.com_position_in_world, *msg.base_position_in_world))
+                rows.append((msg.utime * 1e-6, *msg.com_position_in_world, *msg.base_position_in_world,
+                             msg.terrain_height_offset))
         a = np.unique(np.array(rows), axis=0)
-        return {"t": a[:, 0], "com": a[:, 1:4], "base_position": a[:, 4:7]}
+        return {"t": a[:, 0], "com": a[:, 1:4], "base_position": a[:, 4:7], "terrain": a[:, 7]}
 
 
 def run(tmp_path: Path, scenario: str, *args: str, recorder: bool = False) -> Run:

@@ -44,3 +44,22 @@ def test_survives_30_Ns_pushes_from_four_sides_while_walking(tmp_path, source):
     assert not s["fell"], describe(r)
     assert [p["survived"] for p in s["pushes"]] == [True] * 4, s["pushes"]
     assert s["achieved"]["vx"] == pytest.approx(0.5, abs=0.1)
+
+
+def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path):
+    """The paper's blind drops at 0.7 m/s, on the estimate: the floor falls 5 cm under the robot
+    at 9 s and 5 cm more at 12 s, unannounced to controller and estimator. Held at its frozen
+    target, the late swing foot landed short and narrow and the robot fell sideways 2 s after
+    the second drop (SwingConfig.late_target)."""
+    r = run(tmp_path, "walk", "--vx", "0.7", "--duration", "15", "--state-source", "estimate",
+            "--terrain", "9,-0.05", "--terrain", "12,-0.10")
+    s = r.summary
+    assert r.exit_code == 0 and not s["fell"], describe(r)
+    truth = r.truth()
+    t, height = truth["t"], truth["com"][:, 2] - truth["terrain"]  # CoM above the floor [m]
+    assert truth["terrain"][t < 8.9].max() == 0.0  # the drops happened when scheduled
+    assert truth["terrain"][(t > 9.1) & (t < 11.9)] == pytest.approx(-0.05)
+    assert truth["terrain"][t > 12.1] == pytest.approx(-0.10)
+    before, after = height[(t > 8.0) & (t < 9.0)].mean(), height[t > 14.0].mean()
+    assert after == pytest.approx(before, abs=0.04)  # walking on at its height, 10 cm lower
+    assert s["achieved"]["vx"] == pytest.approx(0.7, abs=0.1), describe(r)
