@@ -162,6 +162,11 @@ def gait_metrics(out: Path, summary: dict, names: list[str]) -> dict:
             "peak CoM z accel [g]": summary["max_com_height_accel_g"]}
 
 
+def _cell(value) -> str:
+    """A table cell: numbers to 3 decimals, words as they are ("no fall"; "-": not measured, fell)."""
+    return f"{value:.3f}" if isinstance(value, (int, float)) else str(value)
+
+
 def straight_legs(args) -> None:
     from quickster_hil.model import load_model
 
@@ -178,12 +183,12 @@ def straight_legs(args) -> None:
             rows = {}
             for k in HEIGHT_VARIANTS:
                 s = jobs[(v, k)].result()
-                rows[k] = {"fell at [s]": s["fall_time_s"] if s["fell"] else float("nan")}
+                rows[k] = {"fell at [s]": s["fall_time_s"] if s["fell"] else "no fall"}
                 if not s["fell"]:
                     rows[k].update(gait_metrics(folder[(v, k)], s, names))
             keys = max(rows.values(), key=len)
             for key in keys:
-                print(f"  {key:28s}" + "".join(f"{rows[k].get(key, float('nan')):30.3f}" for k in rows))
+                print(f"  {key:28s}" + "".join(f"{_cell(rows[k].get(key, '-')):>30s}" for k in rows))
 
 
 def main() -> None:

@@ -48,9 +48,10 @@ def test_survives_30_Ns_pushes_from_four_sides_while_walking(tmp_path, source):
 
 def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path):
     """The paper's blind drops at 0.7 m/s, on the estimate: the floor falls 5 cm under the robot
-    at 9 s and 5 cm more at 12 s, unannounced to controller and estimator. Held at its frozen
-    target, the late swing foot landed short and narrow and the robot fell sideways 2 s after
-    the second drop (SwingConfig.late_target)."""
+    at 9 s (late in a right stance: the left foot is about to land) and 5 cm more at 12 s,
+    unannounced to controller and estimator. With the late swing held at its frozen target
+    (`walking.swing.late_target = "hold"`, the code before 2026-12-21) the robot fell sideways
+    1.9 s after the first drop."""
     r = run(tmp_path, "walk", "--vx", "0.7", "--duration", "15", "--state-source", "estimate",
             "--terrain", "9,-0.05", "--terrain", "12,-0.10")
     s = r.summary
