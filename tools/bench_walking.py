@@ -23,10 +23,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as futures
-import json
-import socket
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -34,21 +30,12 @@ import lcm
 import numpy as np
 
 import lcmtypes
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def free_url() -> str:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("", 0))
-        return f"udpm://239.255.76.67:{s.getsockname()[1]}?ttl=0"
+import trials
 
 
 def run_walk(out: Path, vx: float, duration: float, *extra: str) -> dict:
-    cmd = [sys.executable, "-m", "quickster_hil", "run", "walk", "--vx", str(vx), "--duration", str(duration),
-           "--out", str(out), "--lcm-url", free_url(), "--quiet", "--no-recorder", *extra]
-    subprocess.run(cmd, cwd=ROOT, timeout=1800, check=False)
-    return json.loads((out / "summary.json").read_text())
+    """One walk on the real stack, on the estimator (tools/trials.py); returns its summary.json."""
+    return trials.walk(out, vx, duration, "estimate", *extra)
 
 
 def top_speed(args) -> None:
@@ -176,7 +163,7 @@ def straight_legs(args) -> None:
     with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:
         folder = {c: Path(tmp) / f"v{c[0]}_{i}" for i, c in enumerate(cases)}
         jobs = {c: pool.submit(run_walk, folder[c], c[0], args.duration,
-                               *[a for o in extra for a in ("--controller-set", o)]) for c, extra in cases.items()}
+                               *trials.overrides(extra)) for c, extra in cases.items()}
         for v in speeds:
             print(f"walking {v} m/s, steady window:")
             print(f"  {'':28s}" + "".join(f"{k:>30s}" for k in HEIGHT_VARIANTS))
