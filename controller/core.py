@@ -128,7 +128,7 @@ class Quickster:
 
     def _references(self, phase: GaitPhase, request: WalkingRequest, dt: float, source: str):
         if phase.mode is Mode.WALK:
-            follow = self.config.walking.follows_stance_foot(source)
+            follow = self.config.walking.stance_follow(source)
             return self.walker.references(self.terms, phase, self.v_command, self._width(request),
                                           self.q_posture, follow)
         sc = self.config.standing

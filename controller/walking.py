@@ -19,7 +19,7 @@ from controller.rolling_contact import RollingContactConfig, cop_in_world, nomin
 from controller.step_correction import StepCorrection, StepCorrectionConfig
 from controller.step_planner import AlipConfig, StepPlan, StepPlanner
 from controller.swing import SwingConfig, SwingTrajectory
-from controller.wbc.kinematics import RigidBodyTerms
+from controller.wbc.kinematics import RigidBodyTerms, corner_offsets
 from controller.wbc.references import FrameReference, WbcReferences
 from quickster_hil.config import check
 from quickster_hil.model import RobotModel
@@ -44,6 +44,11 @@ class WalkingConfig:
     # the sole's real slip made the 0.5 m/s walk fall 0.9 s after a 30 N s forward push that it
     # survives latched (four-push integration test), so "estimate" leaves truth latched.
     follow_stance_foot: str = "estimate"
+    # Where the references stay latched (truth, by default), follow the floor's height under the
+    # stance foot instead (Walker.follow_floor_height): a blind terrain drop lowers the stance sole
+    # with the floor, and a hold and a swing target left at the old height fell the robot after
+    # 1.9-7.5 cm drops on truth that it survives on the estimate. Off: fully latched.
+    follow_floor_height: bool = True
     trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
     # Height control: "leg_length" (the paper: the stance leg's length machine, straight legs) or
     # "pelvis_height", a constant-height baseline for the straight-leg comparison
@@ -62,6 +67,13 @@ class WalkingConfig:
     def follows_stance_foot(self, state_source: str) -> bool:
         """Whether the stance references follow the sole for a state from `state_source`."""
         return self.follow_stance_foot == "always" or self.follow_stance_foot == state_source
+
+    def stance_follow(self, state_source: str) -> str | None:
+        """What the latched stance references follow for a state from `state_source`: "sole"
+        (Walker.follow_stance_foot), "floor" (Walker.follow_floor_height) or nothing (None)."""
+        if self.follows_stance_foot(state_source):
+            return "sole"
+        return "floor" if self.follow_floor_height else None
 
 
 FOLLOW_MODES = ("estimate", "always", "never")
@@ -94,6 +106,8 @@ class Walker:
         self.correction = StepCorrection(config.step_correction)
         self.baseline_pelvis_height = config.baseline_pelvis_height or robot.files.config.standing_base_height
         self.hold: dict[str, FrameReference] = {}
+        # lowest sole corner in a flat sole frame [m] (follow_floor_height)
+        self.corner_z_min = {s: float(corner_offsets(robot, s)[:, 2].min()) for s in SIDES}
         self.swing: SwingTrajectory | None = None
         self.status = WalkingStatus()
 
@@ -124,12 +138,15 @@ class Walker:
         self.hold.pop(swing, None)
 
     def references(self, terms: RigidBodyTerms, phase: GaitPhase, v_d: np.ndarray,
-                   step_width: float, q_posture: np.ndarray, follow: bool = False) -> WbcReferences:
-        """follow: re-anchor the stance references to the stance sole (follow_stance_foot)."""
+                   step_width: float, q_posture: np.ndarray, follow: str | None = None) -> WbcReferences:
+        """follow (WalkingConfig.stance_follow): re-anchor the stance references to the stance
+        sole ("sole") or to the floor height under it ("floor"), or leave them latched (None)."""
         if phase.double_support:
             return self._double_support(terms, phase, q_posture)
-        if follow:
+        if follow == "sole":
             self.follow_stance_foot(terms, phase.stance)
+        elif follow == "floor":
+            self.follow_floor_height(terms, phase.stance)
         return self._single_support(terms, phase, v_d, step_width, q_posture)
 
     def follow_stance_foot(self, terms: RigidBodyTerms, stance: str) -> None:
@@ -144,8 +161,20 @@ class Walker:
         and slip, a few mm, which the drift feedback should correct instead: the core calls this
         per WalkingConfig.follows_stance_foot (by default on the estimate only). Position only:
         the held yaw stays latched."""
+        self._shift(stance, terms.frame(self.robot.sole_frame[stance]).p_in_world - self.hold[stance].p)
+
+    def follow_floor_height(self, terms: RigidBodyTerms, stance: str) -> None:
+        """Shift the latched references vertically by d_z = min_k z_k − z_hold − min_k r_k,z: the
+        stance foot's lowest sole corner against the lowest corner of the (flat) held sole. While
+        the foot stands or rolls about a corner on the same floor d_z stays ~0 (contact
+        penetration, mm); when the floor drops under it (a blind terrain drop) d_z is the drop."""
         hold = self.hold[stance]
-        d = terms.frame(self.robot.sole_frame[stance]).p_in_world - hold.p
+        d_z = terms.corners(stance).p_in_world[:, 2].min() - hold.p[2] - self.corner_z_min[stance]
+        self._shift(stance, np.array([0.0, 0.0, float(d_z)]))
+
+    def _shift(self, stance: str, d: np.ndarray) -> None:
+        """Move the stance hold and the swing trajectory by d [m, world]."""
+        hold = self.hold[stance]
         hold.p = hold.p + d  # a fresh array: earlier references keep their values
         if self.swing is not None:
             self.swing.shift(d)

@@ -8,6 +8,7 @@ import pytest
 from controller.leg_length import LegGeometry
 from controller.swing import SwingTrajectory
 from controller.walking import Walker, WalkingConfig, flat_pose
+from controller.wbc.kinematics import corner_offsets
 from quickster_hil.config import ConfigError
 from quickster_hil.model import load_model
 
@@ -71,9 +72,57 @@ def test_the_walker_follows_only_when_asked(robot):
     walker = Walker(robot, config, LegGeometry(robot))
     walker.hold["left"] = flat_pose(np.array([1.0, 0.1, 0.0]), np.eye(3))
     calls = []
-    walker.follow_stance_foot = lambda terms, stance: calls.append(stance)
+    walker.follow_stance_foot = lambda terms, stance: calls.append(("sole", stance))
+    walker.follow_floor_height = lambda terms, stance: calls.append(("floor", stance))
     walker._single_support = lambda *args: "refs"
     phase = SimpleNamespace(double_support=False, stance="left")
-    for follow in (False, True):
+    for follow in (None, "sole", "floor"):
         assert walker.references(None, phase, np.zeros(3), 0.2, None, follow) == "refs"
-    assert calls == ["left"]
+    assert calls == [("sole", "left"), ("floor", "left")]
+
+
+@pytest.mark.parametrize("mode, floor, expected", [
+    ("estimate", True, {"estimate": "sole", "truth": "floor"}),
+    ("estimate", False, {"estimate": "sole", "truth": None}),
+    ("always", True, {"estimate": "sole", "truth": "sole"}),
+    ("never", True, {"estimate": "floor", "truth": "floor"})])
+def test_references_left_latched_follow_the_floor_height_unless_that_is_off(mode, floor, expected):
+    config = WalkingConfig(follow_stance_foot=mode, follow_floor_height=floor)
+    assert {s: config.stance_follow(s) for s in expected} == expected
+    assert WalkingConfig().follow_floor_height
+
+
+class Corners:
+    """Only what follow_floor_height reads: the stance foot's sole corners."""
+
+    def __init__(self, p_corners):
+        self.p = np.asarray(p_corners, dtype=float)
+
+    def corners(self, side):
+        assert side == "left"
+        return SimpleNamespace(p_in_world=self.p, J=None)
+
+
+def sole_corners(p_sole, R, robot):
+    return p_sole + corner_offsets(robot, "left") @ R.T
+
+
+def test_a_floor_drop_under_the_stance_foot_lowers_hold_and_swing_but_rolling_on_a_corner_does_not(robot):
+    config = WalkingConfig()
+    walker = Walker(robot, config, LegGeometry(robot))
+    hold_p = np.array([1.0, 0.1, 0.02])
+    walker.hold["left"] = flat_pose(hold_p, np.eye(3))
+    walker.swing = SwingTrajectory(config.swing, np.array([0.7, -0.1, 0.02]), 0.0, 0.5)
+    target_before = walker.swing.target.copy()
+    # heel-off: the foot pitched 0.3 rad about its front edge, which stays on the floor
+    pitch = np.array([[np.cos(0.3), 0, np.sin(0.3)], [0, 1, 0], [-np.sin(0.3), 0, np.cos(0.3)]])
+    offsets = corner_offsets(robot, "left")
+    toe = offsets[:, 0].max()
+    p_rolled = hold_p + np.array([toe, 0, 0]) - pitch @ np.array([toe, 0, 0])
+    walker.follow_floor_height(Corners(sole_corners(p_rolled, pitch, robot)), "left")
+    np.testing.assert_allclose(walker.hold["left"].p, hold_p, atol=1e-12)
+    # the floor dropped 6 cm under the flat foot, which slid 1 cm forward with it
+    dropped = hold_p + np.array([0.01, 0.0, -0.06])
+    walker.follow_floor_height(Corners(sole_corners(dropped, np.eye(3), robot)), "left")
+    np.testing.assert_allclose(walker.hold["left"].p, [1.0, 0.1, -0.04], atol=1e-12)  # height only
+    np.testing.assert_allclose(walker.swing.target[:3], target_before[:3] + [0, 0, -0.06], atol=1e-12)

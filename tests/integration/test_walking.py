@@ -46,21 +46,24 @@ def test_survives_30_Ns_pushes_from_four_sides_while_walking(tmp_path, source):
     assert s["achieved"]["vx"] == pytest.approx(0.5, abs=0.1)
 
 
-def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path):
-    """The paper's blind drops at 0.7 m/s, on the estimate: the floor falls 5 cm under the robot
-    at 9 s (late in a right stance: the left foot is about to land) and 5 cm more at 12 s,
-    unannounced to controller and estimator. With the late swing held at its frozen target
-    (`walking.swing.late_target = "hold"`, the code before 2026-12-21) the robot fell sideways
-    1.9 s after the first drop."""
-    r = run(tmp_path, "walk", "--vx", "0.7", "--duration", "15", "--state-source", "estimate",
-            "--terrain", "9,-0.05", "--terrain", "12,-0.10")
+@pytest.mark.parametrize("source, drop", [("estimate", 0.05), ("truth", 0.10)])
+def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path, source, drop):
+    """The paper's blind drops at 0.7 m/s: the floor falls by `drop` under the robot at 9 s (on
+    the estimate, late in a right stance: the left foot is about to land) and by as much again
+    at 12 s, unannounced to controller and estimator. On the estimate, with the late swing held
+    at its frozen target (`walking.swing.late_target = "hold"`, the code before 2026-12-21), the
+    robot fell sideways 1.9 s after the first 5 cm drop. On truth, with the references fully
+    latched (`walking.follow_floor_height = false`, before 2026-12-22), it fell after the first
+    10 cm drop."""
+    r = run(tmp_path, "walk", "--vx", "0.7", "--duration", "15", "--state-source", source,
+            "--terrain", f"9,{-drop}", "--terrain", f"12,{-2 * drop}")
     s = r.summary
     assert r.exit_code == 0 and not s["fell"], describe(r)
     truth = r.truth()
     t, height = truth["t"], truth["com"][:, 2] - truth["terrain"]  # CoM above the floor [m]
     assert truth["terrain"][t < 8.9].max() == 0.0  # the drops happened when scheduled
-    assert truth["terrain"][(t > 9.1) & (t < 11.9)] == pytest.approx(-0.05)
-    assert truth["terrain"][t > 12.1] == pytest.approx(-0.10)
+    assert truth["terrain"][(t > 9.1) & (t < 11.9)] == pytest.approx(-drop)
+    assert truth["terrain"][t > 12.1] == pytest.approx(-2 * drop)
     before, after = height[(t > 8.0) & (t < 9.0)].mean(), height[t > 14.0].mean()
-    assert after == pytest.approx(before, abs=0.04)  # walking on at its height, 10 cm lower
+    assert after == pytest.approx(before, abs=0.04)  # walking on at its height, 2 drops lower
     assert s["achieved"]["vx"] == pytest.approx(0.7, abs=0.1), describe(r)
