@@ -46,4 +46,4 @@ def from_arrays(utime: int, p_base_in_world, quat_wxyz, v_base_in_world, omega_b
 
 
 def is_finite(state: RobotState) -> bool:
-    return bool(np.all(np.isfinite(state.q)) and np.all(np.isfinite(state.v)))
+    return bool(np.isfinite(state.q).all() and np.isfinite(state.v).all())

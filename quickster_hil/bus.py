@@ -17,7 +17,7 @@ from typing import Any, Callable
 import lcm
 
 import lcmtypes
-from quickster_hil import channels
+from quickster_hil import channels, wire
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's default group, loopback only (ttl=0)
 URL_ENV = "QUICKSTER_LCM_URL"
@@ -83,9 +83,10 @@ class Bus:
                   decode: Callable[[bytes], Any] | None = None):
         """Call handler(msg) for each good message on `channel` (type from channels.TYPES).
 
-        `decode` replaces `msg_type.decode` (e.g. a faster decoder from quickster_hil.wire); like
-        it, it must raise on malformed data."""
-        decode = decode or (msg_type or channels.TYPES[channel]).decode
+        `decode` replaces `msg_type.decode`; like it, it must raise on malformed data. By default
+        it is quickster_hil.wire's fast decoder for the type where there is one (the same messages
+        and errors as the generated decoder), else the generated one."""
+        decode = decode or wire.decoder_for(msg_type or channels.TYPES[channel])
         stats = self.stats.setdefault(channel, ChannelStats())
 
         def on_message(_channel: str, data: bytes) -> None:

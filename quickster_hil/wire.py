@@ -50,35 +50,68 @@ class KnownStrings:
         self.strings, self.block = list(strings), string_block(strings)
 
 
-class StateEstimateDecoder:
-    """`decode(data)` gives what `lcmtypes.state_estimate_t.decode(data)` gives. It is fast when the
-    joint names are `joint_names` and the filter state names and the innovation count are those of
-    the previous message: all that follows the status string is then one precompiled format."""
+class FastDecoder:
+    """`decode(data)` gives what `msg_type.decode(data)` gives. The fast path (`_decode_known`, a
+    precompiled layout) is laid out for the strings (joint names, ...) of the last message the
+    generated decoder decoded, at first for `joint_names`; any other data goes to the generated
+    decoder, which raises on malformed data as ever."""
 
+    msg_type: type
+
+    def __init__(self, joint_names: Sequence[str] = ()):
+        self.fingerprint = self.msg_type._get_packed_fingerprint()
+        self._expect(KnownStrings(joint_names))
+
+    def decode(self, data: bytes):
+        msg = self._decode_known(data) if isinstance(data, bytes) and data.startswith(self.fingerprint) else None
+        if msg is None:
+            msg = self.msg_type.decode(data)  # raises on malformed data
+            self._learn(msg)
+        return msg
+
+    def _learn(self, msg) -> None:
+        self._expect(KnownStrings(msg.joint_name))
+
+    def _expect(self, joint_names: KnownStrings) -> None:
+        raise NotImplementedError
+
+    def _decode_known(self, data: bytes):
+        """The message, or None when the data does not have the expected layout."""
+        raise NotImplementedError
+
+    def _unpack(self, layout: struct.Struct, data: bytes, names_at: int) -> tuple | None:
+        """layout's values after the fingerprint, or None if the data is too short for it or the
+        joint count and name block at values[names_at:names_at + 2] are not the expected ones."""
+        try:
+            values = layout.unpack_from(data, 8)
+        except struct.error:
+            return None
+        expected = (len(self.joint_names.strings), self.joint_names.block)
+        return values if values[names_at:names_at + 2] == expected else None
+
+
+class StateEstimateDecoder(FastDecoder):
+    """`decode(data)` gives what `lcmtypes.state_estimate_t.decode(data)` gives. It is fast when the
+    joint names, the filter state names and the innovation count are those of the last message the
+    generated decoder decoded (the joint names: at first, `joint_names`): all that follows the
+    status string is then one precompiled format."""
+
+    msg_type = lcmtypes.state_estimate_t
     _HEAD = struct.Struct(">qbI")  # utime, valid, status byte count
 
-    def __init__(self, joint_names: Sequence[str]):
-        self.msg_type = lcmtypes.state_estimate_t
-        self.fingerprint = self.msg_type._get_packed_fingerprint()
-        self.joint_names = KnownStrings(joint_names)
-        self._expect(KnownStrings(), 0)
+    def _learn(self, msg) -> None:
+        self._expect(KnownStrings(msg.joint_name), KnownStrings(msg.state_name), msg.num_innovations)
 
-    def _expect(self, state_names: KnownStrings, num_innovations: int) -> None:
-        """Lay out the fast path for these filter state names and this many innovations."""
-        self.state_names, self.num_innovations = state_names, num_innovations
+    def _expect(self, joint_names: KnownStrings, state_names: KnownStrings = KnownStrings(),
+                num_innovations: int = 0) -> None:
+        """Lay out the fast path for these joint and filter state names and this many innovations."""
+        self.joint_names, self.state_names, self.num_innovations = joint_names, state_names, num_innovations
         n, s = len(self.joint_names.strings), len(state_names.strings)
         # base (13 d), num_joints, joint_name, q, qd, foot_contact, contact_probability,
         # foot_position_in_world, num_states, state_name, covariance_diagonal, tick_time_ms,
         # num_innovations, innovation
         self.body = struct.Struct(f">13di{len(self.joint_names.block)}s{2 * n}d2b2d6di"
                                   f"{len(state_names.block)}s{s}ddi{num_innovations}d")
-
-    def decode(self, data: bytes) -> lcmtypes.state_estimate_t:
-        msg = self._decode_known(data) if isinstance(data, bytes) and data.startswith(self.fingerprint) else None
-        if msg is None:
-            msg = self.msg_type.decode(data)  # raises on malformed data
-            self._expect(KnownStrings(msg.state_name), msg.num_innovations)
-        return msg
 
     def _decode_known(self, data: bytes) -> lcmtypes.state_estimate_t | None:
         """The message, or None when it does not have the expected layout."""
@@ -109,25 +142,20 @@ class StateEstimateDecoder:
         return msg
 
 
-class SimTruthDecoder:
+class SimTruthDecoder(FastDecoder):
     """`decode(data)` gives what `lcmtypes.sim_truth_t.decode(data)` gives. It is fast when the joint
-    names are `joint_names`: what precedes and what follows the disturbance_body string are then
-    one precompiled format each."""
+    names are those of the last message the generated decoder decoded (at first, `joint_names`):
+    what precedes and what follows the disturbance_body string are then one precompiled format each."""
 
     _TAIL = struct.Struct(">7d")  # disturbance force (3), torque (3), terrain_height_offset
 
-    def __init__(self, joint_names: Sequence[str]):
-        self.msg_type = lcmtypes.sim_truth_t
-        self.fingerprint = self.msg_type._get_packed_fingerprint()
-        self.joint_names = KnownStrings(joint_names)
-        n = len(self.joint_names.strings)
+    msg_type = lcmtypes.sim_truth_t
+
+    def _expect(self, joint_names: KnownStrings) -> None:
+        self.joint_names, n = joint_names, len(joint_names.strings)
         # utime, base (13 d), num_joints, joint_name, q, qd, com_position_in_world,
         # com_velocity_in_world, foot_contact, foot_position_in_world, disturbance_body byte count
-        self.head = struct.Struct(f">q13di{len(self.joint_names.block)}s{2 * n}d3d3d2b6dI")
-
-    def decode(self, data: bytes) -> lcmtypes.sim_truth_t:
-        msg = self._decode_known(data) if isinstance(data, bytes) and data.startswith(self.fingerprint) else None
-        return msg if msg is not None else self.msg_type.decode(data)  # raises on malformed data
+        self.head = struct.Struct(f">q13di{len(joint_names.block)}s{2 * n}d3d3d2b6dI")
 
     def _decode_known(self, data: bytes) -> lcmtypes.sim_truth_t | None:
         """The message, or None when it does not have the expected layout."""
@@ -153,6 +181,66 @@ class SimTruthDecoder:
         msg.disturbance_force_in_world, msg.disturbance_torque_in_world = tail[0:3], tail[3:6]
         msg.terrain_height_offset = tail[6]
         return msg
+
+
+class RobotStateDecoder(FastDecoder):
+    """`decode(data)` gives what `lcmtypes.robot_state_t.decode(data)` gives. It is fast when the
+    joint names are those of the last message the generated decoder decoded (at first,
+    `joint_names`): the whole message is then one precompiled format."""
+
+    msg_type = lcmtypes.robot_state_t
+
+    def _expect(self, joint_names: KnownStrings) -> None:
+        self.joint_names, n = joint_names, len(joint_names.strings)
+        # utime, num_joints, joint_name, q, qd, tau_measured, imu quat, gyro, accel, two wrenches
+        self.body = struct.Struct(f">qi{len(joint_names.block)}s{3 * n}d4d3d3d6d6d")
+
+    def _decode_known(self, data: bytes) -> lcmtypes.robot_state_t | None:
+        values = self._unpack(self.body, data, 1)
+        if values is None:
+            return None
+        n = len(self.joint_names.strings)
+        i = 3 + 3 * n  # index of imu_quat_wxyz
+        msg = blank(self.msg_type)
+        msg.utime, msg.num_joints, msg.joint_name = values[0], n, list(self.joint_names.strings)
+        msg.q, msg.qd, msg.tau_measured = values[3:3 + n], values[3 + n:3 + 2 * n], values[3 + 2 * n:i]
+        msg.imu_quat_wxyz, msg.imu_gyro, msg.imu_accel = values[i:i + 4], values[i + 4:i + 7], values[i + 7:i + 10]
+        msg.wrench_left_in_sole, msg.wrench_right_in_sole = values[i + 10:i + 16], values[i + 16:i + 22]
+        return msg
+
+
+class JointCommandDecoder(FastDecoder):
+    """`decode(data)` gives what `lcmtypes.joint_command_t.decode(data)` gives. It is fast when the
+    joint names are those of the last message the generated decoder decoded (at first,
+    `joint_names`): the whole message is then one precompiled format."""
+
+    msg_type = lcmtypes.joint_command_t
+
+    def _expect(self, joint_names: KnownStrings) -> None:
+        self.joint_names, n = joint_names, len(joint_names.strings)
+        # utime, state_utime, mode, num_joints, joint_name, tau_ff, q_des, qd_des, kp, kd
+        self.body = struct.Struct(f">qqbi{len(joint_names.block)}s{5 * n}d")
+
+    def _decode_known(self, data: bytes) -> lcmtypes.joint_command_t | None:
+        values = self._unpack(self.body, data, 3)
+        if values is None:
+            return None
+        n = len(self.joint_names.strings)
+        msg = blank(self.msg_type)
+        msg.utime, msg.state_utime, msg.mode = values[0], values[1], values[2]
+        msg.num_joints, msg.joint_name = n, list(self.joint_names.strings)
+        msg.tau_ff, msg.q_des, msg.qd_des = values[5:5 + n], values[5 + n:5 + 2 * n], values[5 + 2 * n:5 + 3 * n]
+        msg.kp, msg.kd = values[5 + 3 * n:5 + 4 * n], values[5 + 4 * n:5 + 5 * n]
+        return msg
+
+
+FAST_DECODERS = {d.msg_type: d for d in (StateEstimateDecoder, SimTruthDecoder, RobotStateDecoder, JointCommandDecoder)}
+
+
+def decoder_for(msg_type):
+    """A fresh `decode(data)` for msg_type: a fast decoder of this module, else the generated one."""
+    fast = FAST_DECODERS.get(msg_type)
+    return fast().decode if fast is not None else msg_type.decode
 
 
 def _set_base(msg, values: tuple, i: int) -> None:
@@ -183,3 +271,47 @@ class JointCommandEncoder:
             raise ValueError(f"joint command arrays of shape {arrays.shape}, expected (5, {self.num_joints})")
         head = self._HEAD.pack(utime, state_utime, mode, self.num_joints)
         return b"".join((self.fingerprint, head, self.names_block, arrays.tobytes()))
+
+
+class SimTruthEncoder:
+    """`encode(msg)` gives `msg.encode()` for a sim_truth_t. Fast when the joint names are this
+    encoder's and every array has its declared length; otherwise (where the generated code slices
+    or raises) and on any packing error the generated encoder runs, so bytes and errors are its own."""
+
+    _TAIL = struct.Struct(">7d")  # disturbance force (3), torque (3), terrain_height_offset
+    _SIZES = (("base_position_in_world", 3), ("base_quat_wxyz", 4), ("base_velocity_in_world", 3),
+              ("base_angular_velocity_in_base", 3), ("com_position_in_world", 3), ("com_velocity_in_world", 3),
+              ("foot_contact", 2), ("foot_position_in_world", 2), ("disturbance_force_in_world", 3),
+              ("disturbance_torque_in_world", 3))
+
+    def __init__(self, joint_names: Sequence[str]):
+        self.joint_names = list(joint_names)
+        self.fingerprint = lcmtypes.sim_truth_t._get_packed_fingerprint()
+        self.names_block = string_block(self.joint_names)
+        n = len(self.joint_names)
+        # utime, base (13 d), num_joints, joint_name, q, qd, com position and velocity, foot_contact, feet
+        self.head = struct.Struct(f">q13di{len(self.names_block)}s{2 * n}d3d3d2b6d")
+
+    def encode(self, msg: lcmtypes.sim_truth_t) -> bytes:
+        try:
+            if self._fits(msg):
+                return self._encode_known(msg)
+        except (struct.error, TypeError, AttributeError, ValueError):
+            pass
+        return msg.encode()  # raises as the generated encoder raises
+
+    def _encode_known(self, msg) -> bytes:
+        left, right = msg.foot_position_in_world
+        head = self.head.pack(msg.utime, *msg.base_position_in_world, *msg.base_quat_wxyz, *msg.base_velocity_in_world,
+                              *msg.base_angular_velocity_in_base, msg.num_joints, self.names_block, *msg.q, *msg.qd,
+                              *msg.com_position_in_world, *msg.com_velocity_in_world, *msg.foot_contact, *left, *right)
+        body = msg.disturbance_body.encode("utf-8")
+        tail = self._TAIL.pack(*msg.disturbance_force_in_world, *msg.disturbance_torque_in_world,
+                               msg.terrain_height_offset)
+        return b"".join((self.fingerprint, head, _LENGTH.pack(len(body) + 1), body, b"\0", tail))
+
+    def _fits(self, msg) -> bool:
+        n = len(self.joint_names)
+        return (msg.num_joints == n and msg.joint_name == self.joint_names and len(msg.q) == n
+                and len(msg.qd) == n and all(len(getattr(msg, name)) == k for name, k in self._SIZES)
+                and all(len(p) == 3 for p in msg.foot_position_in_world))

@@ -97,8 +97,29 @@ def random_truth(rng, names=NAMES) -> lcmtypes.sim_truth_t:
     return msg
 
 
+def random_robot_state(rng, names=NAMES) -> lcmtypes.robot_state_t:
+    msg = lcmtypes.robot_state_t()
+    msg.utime, msg.num_joints, msg.joint_name = int64(rng), len(names), list(names)
+    msg.q, msg.qd, msg.tau_measured = (doubles(rng, len(names)) for _ in range(3))
+    msg.imu_quat_wxyz, msg.imu_gyro, msg.imu_accel = doubles(rng, 4), doubles(rng, 3), doubles(rng, 3)
+    msg.wrench_left_in_sole, msg.wrench_right_in_sole = doubles(rng, 6), doubles(rng, 6)
+    return msg
+
+
+def random_command(rng, names=NAMES) -> lcmtypes.joint_command_t:
+    msg = lcmtypes.joint_command_t()
+    msg.utime, msg.state_utime = int64(rng), int64(rng)
+    msg.mode = int(rng.choice([msg.MODE_TORQUE, msg.MODE_DAMPING, -128, 127]))
+    msg.num_joints, msg.joint_name = len(names), list(names)
+    msg.tau_ff, msg.q_des, msg.qd_des = doubles(rng, len(names)), doubles(rng, len(names)), doubles(rng, len(names))
+    msg.kp, msg.kd = doubles(rng, len(names)), doubles(rng, len(names))
+    return msg
+
+
 DECODERS = {"state_estimate": (wire.StateEstimateDecoder, lcmtypes.state_estimate_t, random_estimate),
-            "sim_truth": (wire.SimTruthDecoder, lcmtypes.sim_truth_t, random_truth)}
+            "sim_truth": (wire.SimTruthDecoder, lcmtypes.sim_truth_t, random_truth),
+            "robot_state": (wire.RobotStateDecoder, lcmtypes.robot_state_t, random_robot_state),
+            "joint_command": (wire.JointCommandDecoder, lcmtypes.joint_command_t, random_command)}
 OTHER_NAMES = {"reversed": NAMES[::-1], "renamed": ("hip",) + NAMES[1:], "one fewer": NAMES[:-1],
                "one more": NAMES + ("extra",), "none": (), "longer name": (NAMES[0] + "x",) + NAMES[1:]}
 
@@ -119,21 +140,80 @@ def test_random_messages_decode_as_lcm_gen_decodes_them(kind):
 
 def test_the_fast_path_runs_without_the_generated_decoder(monkeypatch):
     rng = np.random.default_rng(2)
-    estimates, truths = wire.StateEstimateDecoder(NAMES), wire.SimTruthDecoder(NAMES)
+    estimates = wire.StateEstimateDecoder(NAMES)
     first = random_estimate(rng)
     estimates.decode(first.encode())  # learns the filter's state names and innovation count
     same_layout = [random_estimate(rng, state_names=first.state_name, num_innovations=first.num_innovations)
                    for _ in range(20)]
-    truth = [random_truth(rng) for _ in range(20)]
-    expected = [fields(m.decode(m.encode())) for m in same_layout + truth]
+    others = {kind: (DECODERS[kind][0](NAMES), [DECODERS[kind][2](rng) for _ in range(20)])
+              for kind in ("sim_truth", "robot_state", "joint_command")}
+    expected = [fields(m.decode(m.encode())) for m in same_layout] + \
+        [fields(m.decode(m.encode())) for _, msgs in others.values() for m in msgs]
 
     def generated_decode(_data):
         raise AssertionError("the generated decoder ran")
-    monkeypatch.setattr(lcmtypes.state_estimate_t, "decode", generated_decode)
-    monkeypatch.setattr(lcmtypes.sim_truth_t, "decode", generated_decode)
+    for _, msg_type, _ in DECODERS.values():
+        monkeypatch.setattr(msg_type, "decode", generated_decode)
     got = [fields(estimates.decode(m.encode())) for m in same_layout] + \
-          [fields(truths.decode(m.encode())) for m in truth]
+        [fields(decoder.decode(m.encode())) for decoder, msgs in others.values() for m in msgs]
     assert got == expected
+
+
+@pytest.mark.parametrize("kind", DECODERS)
+def test_a_decoder_learns_the_joint_names_of_the_last_generated_decode(kind, monkeypatch):
+    """Built without names (Bus.subscribe's default), the first message goes to the generated
+    decoder and the next ones with its joint names take the fast path."""
+    decoder_type, msg_type, random_msg = DECODERS[kind]
+    rng = np.random.default_rng(8)
+    decoder = decoder_type()
+    for names in (NAMES, OTHER_NAMES["reversed"]):
+        first = random_msg(rng, names=names)
+        if kind == "state_estimate":
+            msgs = [random_estimate(rng, names, first.state_name, first.num_innovations) for _ in range(5)]
+        else:
+            msgs = [random_msg(rng, names=names) for _ in range(5)]
+        expected = [fields(m.decode(m.encode())) for m in msgs]
+        generated, calls = msg_type.decode, []
+        monkeypatch.setattr(msg_type, "decode", lambda d: calls.append(d) or generated(d))
+        assert fields(decoder.decode(first.encode())) == fields(generated(first.encode()))
+        assert [fields(decoder.decode(m.encode())) for m in msgs] == expected
+        assert len(calls) == 1  # only the first
+        monkeypatch.undo()
+
+
+def test_the_bus_decodes_with_the_fast_decoders_by_default():
+    for _, msg_type, _ in DECODERS.values():
+        assert wire.decoder_for(msg_type).__self__.msg_type is msg_type
+    assert wire.decoder_for(lcmtypes.heartbeat_t) == lcmtypes.heartbeat_t.decode
+
+
+def test_sim_truth_encodes_to_the_bytes_of_lcm_gen():
+    rng = np.random.default_rng(9)
+    encoder = wire.SimTruthEncoder(NAMES)
+    for _ in range(300):
+        msg = random_truth(rng)
+        if rng.random() < 0.3:  # numpy values, as a sim could pass them
+            msg.q, msg.base_quat_wxyz = np.array(msg.q), np.array(msg.base_quat_wxyz)
+        assert encoder.encode(msg) == lcmtypes.sim_truth_t.encode(msg)
+
+
+def test_sim_truth_encoding_of_other_joints_and_bad_fields_is_lcm_gen_s():
+    rng = np.random.default_rng(10)
+    for names in OTHER_NAMES.values():
+        msg = random_truth(rng, names)
+        assert wire.SimTruthEncoder(NAMES).encode(msg) == msg.encode()
+    encoder = wire.SimTruthEncoder(NAMES)
+    msg = random_truth(rng)
+    msg.com_position_in_world = msg.com_position_in_world + [1.0]  # lcm-gen writes the first 3
+    assert encoder.encode(msg) == msg.encode()
+    for field, bad in (("utime", 2 ** 63), ("q", [0.0] * 28), ("terrain_height_offset", "x"),
+                       ("disturbance_body", "\ud800"), ("foot_position_in_world", [[0.0] * 3])):
+        msg = random_truth(rng)
+        setattr(msg, field, bad)
+        with pytest.raises(Exception) as generated:
+            msg.encode()
+        with pytest.raises(type(generated.value)):
+            encoder.encode(msg)
 
 
 @pytest.mark.parametrize("other", OTHER_NAMES)
@@ -176,21 +256,12 @@ def test_malformed_data_raises(kind):
     with pytest.raises(ValueError, match="Decode error"):
         decoder.decode(b"\xff" + data[1:])  # bad fingerprint
     with pytest.raises(ValueError, match="Decode error"):
-        decoder.decode(lcmtypes.joint_command_t().encode())  # another type
+        other = lcmtypes.heartbeat_t if msg_type is lcmtypes.joint_command_t else lcmtypes.joint_command_t
+        decoder.decode(other().encode())  # another type
     with pytest.raises(struct.error):
         decoder.decode(data[:-1])
     with pytest.raises(struct.error):
         decoder.decode(data[:8] + b"\x00" * 10)
-
-
-def random_command(rng, names=NAMES) -> lcmtypes.joint_command_t:
-    msg = lcmtypes.joint_command_t()
-    msg.utime, msg.state_utime = int64(rng), int64(rng)
-    msg.mode = int(rng.choice([msg.MODE_TORQUE, msg.MODE_DAMPING]))
-    msg.num_joints, msg.joint_name = len(names), list(names)
-    msg.tau_ff, msg.q_des, msg.qd_des = doubles(rng, len(names)), doubles(rng, len(names)), doubles(rng, len(names))
-    msg.kp, msg.kd = doubles(rng, len(names)), doubles(rng, len(names))
-    return msg
 
 
 def encode_fields(encoder: wire.JointCommandEncoder, msg, as_array) -> bytes:

@@ -99,9 +99,8 @@ class RigidBodyTerms:
             return cached
         model, data = self.model, self.data
         X = data.oMf[frame_id].homogeneous  # a fresh 4 x 4 array
-        motion = FrameMotion(X[:3, 3], X[:3, :3],
-                             pin.getFrameVelocity(model, data, frame_id, LWA).vector.copy(),
-                             pin.getFrameJacobian(model, data, frame_id, LWA),
+        J = pin.getFrameJacobian(model, data, frame_id, LWA)
+        motion = FrameMotion(X[:3, 3], X[:3, :3], J @ self.v, J,  # twist = J v (getFrameVelocity's)
                              pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector.copy())
         self._cache[frame_id] = motion
         return motion

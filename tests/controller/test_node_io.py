@@ -60,7 +60,8 @@ def fields(msg) -> dict:
 def test_a_fast_decoder_on_the_bus_counts_and_drops_bad_messages_as_the_generated_one(robot, bus):
     names = robot.joint_names
     got: dict[str, list] = {"GENERATED": [], "FAST": []}
-    bus.subscribe("GENERATED", got["GENERATED"].append, validate.make_sim_truth(names), msg_type=lcmtypes.sim_truth_t)
+    bus.subscribe("GENERATED", got["GENERATED"].append, validate.make_sim_truth(names),
+                  decode=lcmtypes.sim_truth_t.decode)
     bus.subscribe("FAST", got["FAST"].append, validate.make_sim_truth(names), decode=wire.SimTruthDecoder(names).decode)
     good, nan = truth(robot, 1000), truth(robot, 2000)
     nan.qd = [float("nan")] * robot.num_joints
