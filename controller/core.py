@@ -15,7 +15,7 @@ from controller.gait import CommandLimiter, GaitPhase, GaitStateMachine, Mode
 from controller.leg_length import LegGeometry
 from controller.standing import StandingConfig, standing_references
 from controller.state import RobotState, is_finite
-from controller.status import ControllerStatus, fill_status
+from controller.status import ControllerStatus, fill_gait_status, fill_status
 from controller.walking import Walker, WalkingConfig
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.solver import QPFailed, QPStatus
@@ -100,6 +100,7 @@ class Quickster:
             mark("qp_build")
             out = self.wbc.solve(self.terms, problem)
         except QPFailed as exc:
+            fill_gait_status(status, self, phase)  # the gait ran: report where it is
             return self._qp_failed(status, str(exc))
         mark("qp_solve")
         self.failures = 0

@@ -60,6 +60,16 @@ def forces_cop(p_corners: np.ndarray, forces: np.ndarray) -> np.ndarray:
 
 
 def fill_status(status: ControllerStatus, core, phase: GaitPhase, out) -> None:
+    """The gait's and the solved QP's fields of a tick's status."""
+    fill_gait_status(status, core, phase)
+    p_corners, _ = core.wbc.corner_jacobians(core.terms, out.contacts)
+    status.cop_measured = forces_cop(p_corners, out.forces[core.wbc.corner_rows[out.contacts]])
+    status.qp_status = int(out.solution.status)
+    status.qp_iterations, status.qp_solve_time_ms = out.solution.iterations, out.solution.solve_time_ms
+
+
+def fill_gait_status(status: ControllerStatus, core, phase: GaitPhase) -> None:
+    """The fields that do not depend on the QP (also reported on a tick whose QP failed)."""
     walk = core.walker.status
     status.fsm_state = phase.mode.value
     status.support_side = support_code(phase)
@@ -73,9 +83,5 @@ def fill_status(status: ControllerStatus, core, phase: GaitPhase, out) -> None:
     status.leg_length_phase = walk.leg_length_phase if phase.mode is Mode.WALK else "none"
     status.leg_length, status.leg_length_accel = walk.leg_length, walk.leg_length_accel
     status.cop_desired = walk.cop_desired
-    p_corners, _ = core.wbc.corner_jacobians(core.terms, out.contacts)
-    status.cop_measured = forces_cop(p_corners, out.forces[core.wbc.corner_rows[out.contacts]])
     status.com, status.v_com = core.terms.com.copy(), core.terms.v_com.copy()
     status.velocity_command = core.v_command.copy()
-    status.qp_status = int(out.solution.status)
-    status.qp_iterations, status.qp_solve_time_ms = out.solution.iterations, out.solution.solve_time_ms

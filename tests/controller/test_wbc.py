@@ -227,6 +227,29 @@ def test_core_holds_then_damps_when_the_qp_fails(robot, monkeypatch):
     assert np.all(np.isfinite(damped.tau))
 
 
+def test_a_failed_qp_tick_still_reports_where_the_gait_is(robot, monkeypatch):
+    """A tick whose QP fails reports the gait's state (fsm, step, times, command), not a
+    default "stand" at step 0, so a recording shows where the failure happened."""
+    core = Quickster(robot)
+    q, v = neutral_standing(robot)
+    contacts = {side: True for side in SIDES}
+    request = WalkingRequest(walk=True, v=np.array([0.3, 0.0, 0.0]))
+    for k in range(300):
+        good = core.step(RobotState(1000 * (k + 1), q, v, contacts), request)
+    assert good.status.fsm_state != "stand" and good.status.qp_status == QPStatus.SOLVED
+
+    def fail(terms, problem):
+        raise QPFailed("forced")
+
+    monkeypatch.setattr(core.wbc, "solve", fail)
+    failed = core.step(RobotState(301_000, q, v, contacts), request).status
+    assert failed.qp_status == QPStatus.FAILED_HOLD
+    assert (failed.fsm_state, failed.step_count) == (good.status.fsm_state, good.status.step_count)
+    assert failed.time_in_state == pytest.approx(good.status.time_in_state + 1e-3)
+    np.testing.assert_allclose(failed.com, good.status.com)
+    np.testing.assert_array_equal(failed.velocity_command, good.status.velocity_command)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_only_loaded_feet_have_force_variables(robot, solved, name):
     """x = [q̈, f of the loaded feet]: a swinging foot adds no variables and no rows (6
