@@ -22,7 +22,7 @@ from typing import Callable
 
 import rerun as rr
 
-from quickster_hil import channels, wire
+from quickster_hil import channels
 from quickster_hil.bus import ChannelStats
 from quickster_hil.model import RobotModel, load_model
 from quickster_hil.recorder import control_channels, paths, robot_channels
@@ -62,8 +62,6 @@ class Converter:
         self.config = config
         self.ctx = make_context(rec, robot or load_model(), config.pose_rate_hz)
         self.stats: dict[str, ChannelStats] = {}
-        # lcm-gen's messages and errors, from quickster_hil.wire's fast decoders where there are any
-        self.decoders = {channel: wire.decoder_for(msg_type) for channel, msg_type in channels.TYPES.items()}
         self.unknown_channels: dict[str, int] = {}
         self.bus_utime = 0  # latest robot-clock utime converted [us] (the recorder's heartbeat utime)
         self._last_flush_utime = 0
@@ -74,13 +72,13 @@ class Converter:
     # ---- events in ----------------------------------------------------------------------------
     def feed(self, channel: str, data: bytes, receive_time: float) -> None:
         """Convert one bus event (receive_time: the receiver's clock, s; kept in stats only)."""
-        decode = self.decoders.get(channel)
-        if decode is None:
+        msg_type = channels.TYPES.get(channel)
+        if msg_type is None:
             self._unknown(channel, receive_time)
             return
         stats = self.stats.setdefault(channel, ChannelStats())
         try:
-            msg = decode(data)
+            msg = msg_type.decode(data)
         except Exception as exc:  # noqa: BLE001 - any failure to decode is a bad message
             self._bad(channel, stats, exc)
             return
