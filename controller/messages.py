@@ -1,4 +1,4 @@
-"""LCM encoding of the controller's outputs (JOINT_COMMAND through the encoder of quickster_hil.wire,
+"""LCM encoding of the controller's outputs (JOINT_COMMAND through quickster_hil.wire_encode,
 CONTROLLER_STATUS through StatusEncoder: lcm-gen's bytes, packed faster), decoding of
 WALKING_COMMAND, and the CONTROLLER_ARM request (channel, message, validator). No logic beyond
 plain field copies and the hold/damping command layout."""
@@ -12,14 +12,14 @@ import numpy as np
 import lcmtypes
 from controller.core import ControllerOutput, WalkingRequest
 from controller.status import ControllerStatus
-from quickster_hil import wire
+from quickster_hil import wire, wire_encode
 from quickster_hil.bus import MessageRejected, stats_fields
 
 CONTROLLER_ARM = "CONTROLLER_ARM"  # lcmtypes.controller_arm_t: arm / disarm a running controller
 MAX_REQUESTER_LENGTH = 128
 
 
-def joint_command(encoder: wire.JointCommandEncoder, out: ControllerOutput, state_utime: int,
+def joint_command(encoder: wire_encode.JointCommandEncoder, out: ControllerOutput, state_utime: int,
                   utime: int) -> bytes:
     """The JOINT_COMMAND of a core tick: τ_ff = out.tau with damping out.kd, no PD targets."""
     msg_type = lcmtypes.joint_command_t
@@ -28,14 +28,14 @@ def joint_command(encoder: wire.JointCommandEncoder, out: ControllerOutput, stat
     return encoder.encode(int(utime), int(state_utime), mode, out.tau, zeros, zeros, zeros, out.kd)
 
 
-def damping_command(encoder: wire.JointCommandEncoder, kd: float, state_utime: int, utime: int) -> bytes:
+def damping_command(encoder: wire_encode.JointCommandEncoder, kd: float, state_utime: int, utime: int) -> bytes:
     """MODE_DAMPING with the same kd [N m s/rad] on every joint."""
     n = encoder.num_joints
     out = ControllerOutput(True, np.zeros(n), np.full(n, kd), ControllerStatus())
     return joint_command(encoder, out, state_utime, utime)
 
 
-def hold_command(encoder: wire.JointCommandEncoder, q_hold: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+def hold_command(encoder: wire_encode.JointCommandEncoder, q_hold: np.ndarray, kp: np.ndarray, kd: np.ndarray,
                  state_utime: int, utime: int) -> bytes:
     """PD hold of the posture q_hold [rad] with damping: τ = kp (q_hold − q) − kd q̇ (torque mode)."""
     torque, zeros = lcmtypes.joint_command_t.MODE_TORQUE, np.zeros(encoder.num_joints)

@@ -26,7 +26,7 @@ from controller.core import Quickster, WalkingRequest
 from controller.safety import Action, SafetyMachine, SafetyState, fall_reason
 from controller.state import from_message
 from controller.status import ControllerStatus
-from quickster_hil import channels, validate, wire
+from quickster_hil import channels, validate, wire, wire_encode
 from quickster_hil.bus import Bus, Heartbeat
 from quickster_hil.model import RobotModel
 
@@ -80,7 +80,7 @@ class ControllerNode:
         self.answered_utime: int | None = None  # latest ROBOT_STATE answered in a safe mode
         self.acted_utime = -1
         self.last_command: bytes | None = None  # the JOINT_COMMAND of acted_utime, encoded
-        self.command_encoder = wire.JointCommandEncoder(robot.joint_names)
+        self.command_encoder = wire_encode.JointCommandEncoder(robot.joint_names)
         self.status_encoder = messages.StatusEncoder()
         self.q_hold: np.ndarray | None = None
         self.arm_requests: list = []

@@ -114,7 +114,7 @@ class Bus:
         self.lc.publish(channel, msg.encode())
 
     def publish_bytes(self, channel: str, data: bytes) -> None:
-        """Publish a message already encoded (e.g. by an encoder of quickster_hil.wire)."""
+        """Publish a message already encoded (e.g. by an encoder of quickster_hil.wire_encode)."""
         self.lc.publish(channel, data)
 
     def handle(self, timeout_s: float) -> bool:

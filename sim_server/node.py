@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quickster_hil import channels, validate, wire
+from quickster_hil import channels, validate, wire_encode
 from quickster_hil.bus import Bus, Heartbeat, MessageRejected
 from sim_server import control
 from sim_server.command_tracker import CommandTracker, Mode
@@ -71,7 +71,7 @@ class SimNode:
         self.first_command_wall: float | None = None  # perf_counter when time started
         self.stop_requested = False
         self.published: tuple | None = None
-        self.truth_encoder = wire.SimTruthEncoder(names)  # SIM_TRUTH bytes, as lcm-gen writes them
+        self.truth_encoder = wire_encode.SimTruthEncoder(names)  # SIM_TRUTH bytes, as lcm-gen writes them
         self.next_viewer_sync = 0.0
         bus.subscribe(channels.JOINT_COMMAND, self._on_command, validate.make_joint_command(names))
         bus.subscribe(channels.SIM_DISTURBANCE, self._on_disturbance, self._validate_disturbance)

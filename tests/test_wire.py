@@ -1,4 +1,4 @@
-"""quickster_hil.wire: the fast decoders give lcm-gen's messages and errors, the joint command
+"""quickster_hil.wire and wire_encode: the fast decoders give lcm-gen's messages and errors, the joint command
 encoder lcm-gen's bytes, on random messages with awkward values, names, sizes and corruption."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import lcmtypes
-from quickster_hil import wire
+from quickster_hil import wire, wire_encode
 from quickster_hil.robot import load_robot
 
 NAMES = load_robot().config.joint_names
@@ -189,7 +189,7 @@ def test_the_bus_decodes_with_the_fast_decoders_by_default():
 
 def test_sim_truth_encodes_to_the_bytes_of_lcm_gen():
     rng = np.random.default_rng(9)
-    encoder = wire.SimTruthEncoder(NAMES)
+    encoder = wire_encode.SimTruthEncoder(NAMES)
     for _ in range(300):
         msg = random_truth(rng)
         if rng.random() < 0.3:  # numpy values, as a sim could pass them
@@ -201,8 +201,8 @@ def test_sim_truth_encoding_of_other_joints_and_bad_fields_is_lcm_gen_s():
     rng = np.random.default_rng(10)
     for names in OTHER_NAMES.values():
         msg = random_truth(rng, names)
-        assert wire.SimTruthEncoder(NAMES).encode(msg) == msg.encode()
-    encoder = wire.SimTruthEncoder(NAMES)
+        assert wire_encode.SimTruthEncoder(NAMES).encode(msg) == msg.encode()
+    encoder = wire_encode.SimTruthEncoder(NAMES)
     msg = random_truth(rng)
     msg.com_position_in_world = msg.com_position_in_world + [1.0]  # lcm-gen writes the first 3
     assert encoder.encode(msg) == msg.encode()
@@ -264,14 +264,14 @@ def test_malformed_data_raises(kind):
         decoder.decode(data[:8] + b"\x00" * 10)
 
 
-def encode_fields(encoder: wire.JointCommandEncoder, msg, as_array) -> bytes:
+def encode_fields(encoder: wire_encode.JointCommandEncoder, msg, as_array) -> bytes:
     return encoder.encode(msg.utime, msg.state_utime, msg.mode, *(as_array(getattr(msg, name))
                           for name in ("tau_ff", "q_des", "qd_des", "kp", "kd")))
 
 
 @pytest.mark.parametrize("as_array", [np.array, list, tuple], ids=["ndarray", "list", "tuple"])
 def test_joint_commands_encode_to_the_bytes_of_lcm_gen(as_array):
-    encoder, rng = wire.JointCommandEncoder(NAMES), np.random.default_rng(6)
+    encoder, rng = wire_encode.JointCommandEncoder(NAMES), np.random.default_rng(6)
     for _ in range(300):
         msg = random_command(rng)
         assert encode_fields(encoder, msg, as_array) == msg.encode()
@@ -281,8 +281,8 @@ def test_joint_commands_for_other_joints_and_bad_fields():
     rng = np.random.default_rng(7)
     for names in OTHER_NAMES.values():
         msg = random_command(rng, names)
-        assert encode_fields(wire.JointCommandEncoder(names), msg, np.array) == msg.encode()
-    encoder, msg = wire.JointCommandEncoder(NAMES), random_command(rng)
+        assert encode_fields(wire_encode.JointCommandEncoder(names), msg, np.array) == msg.encode()
+    encoder, msg = wire_encode.JointCommandEncoder(NAMES), random_command(rng)
     with pytest.raises(ValueError, match=r"shape \(5, 28\), expected \(5, 29\)"):
         encoder.encode(0, 0, 0, *[np.zeros(28)] * 5)
     with pytest.raises(ValueError):

@@ -3,7 +3,7 @@
 
 Drives the pure Quickster core with MuJoCo in-process (truth state, no LCM, so only the
 controller is measured): stand, then walk at --vx. Each tick also does exactly the node's
-message work, with the node's decoder and encoders (quickster_hil.wire, controller.messages):
+message work, with the node's decoder and encoders (quickster_hil.wire, wire_encode, controller.messages):
 decode + validate a STATE_ESTIMATE, build and encode JOINT_COMMAND and CONTROLLER_STATUS, timed
 as "io". Prints p50/p99/max per stage in ms ("total_cpu": the tick's thread CPU time, which
 leaves out the time the OS gave to other processes on a shared machine), then the QP's
@@ -35,7 +35,7 @@ from controller import messages
 from controller.core import Quickster, WalkingRequest
 from controller.state import from_message
 from controller.wbc.solver import QPStatus
-from quickster_hil import validate, wire
+from quickster_hil import validate, wire, wire_encode
 from quickster_hil.model import load_model
 from quickster_hil.robot import SIDES
 
@@ -60,7 +60,7 @@ def estimate_message(m, d, names, foot_geoms) -> bytes:
 def codec(robot):
     """The node's decoder, validator and encoders."""
     return (wire.StateEstimateDecoder(robot.joint_names), validate.make_state_estimate(robot.joint_names),
-            wire.JointCommandEncoder(robot.joint_names), messages.StatusEncoder())
+            wire_encode.JointCommandEncoder(robot.joint_names), messages.StatusEncoder())
 
 
 def tick(core: Quickster, node_codec, data: bytes, walk: bool, vx: float):

@@ -10,7 +10,7 @@ import lcmtypes
 from controller import messages
 from controller.core import ControllerOutput
 from controller.status import ControllerStatus
-from quickster_hil import wire
+from quickster_hil import wire_encode
 from quickster_hil.bus import ChannelStats
 from quickster_hil.robot import load_robot
 
@@ -38,7 +38,7 @@ def command(utime: int, state_utime: int, mode: int, tau_ff, q_des, qd_des, kp, 
 
 
 def test_core_hold_and_damping_commands_are_lcm_gen_bytes():
-    encoder, rng, zeros = wire.JointCommandEncoder(NAMES), np.random.default_rng(0), np.zeros(N)
+    encoder, rng, zeros = wire_encode.JointCommandEncoder(NAMES), np.random.default_rng(0), np.zeros(N)
     torque, damping = lcmtypes.joint_command_t.MODE_TORQUE, lcmtypes.joint_command_t.MODE_DAMPING
     for k in range(200):
         utime, state_utime = int(rng.integers(0, 2 ** 62)), int(rng.integers(0, 2 ** 62))

@@ -6,7 +6,6 @@ package under test, not tests/estimator/ as a namespace package.)
 
 from __future__ import annotations
 
-import sys
 from functools import lru_cache
 
 import pytest
