@@ -174,7 +174,7 @@ class controller_status_t(object):
 
         self.qp_iterations = 0
         """
-        0 solved, 1 solved cold after a failed warm start, 2 failed (hold), 3 failed (damping)
+        0 solved, 1 solved cold after a failed warm start, 2 failed (hold), 3 failed (damping), 4 solved with relaxed joint limits
         LCM Type: int32_t
         """
 

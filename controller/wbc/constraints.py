@@ -6,6 +6,7 @@ Friction pyramid:                 |f_x| ≤ μ f_z,  |f_y| ≤ μ f_z   (flat gr
 Normal force bounds (bound):      0 ≤ f_z ≤ f_z,max  (ramps at switches; a swinging foot has no f)
 Stance foot (equality):           J q̈ + J̇v = a_des, a_des = −K_p e − K_d ė (drift feedback)
 Joint limits (bound):             q + q̇ h + ½ q̈ h² inside the range over a short horizon h
+                                  (relaxed to contain q̈ = 0 when the QP has no solution with them)
 
 Bounds on single variables are `Bound`s (proxsuite box constraints), not matrix rows: the dense
 solver then factorises 45 inequality rows instead of 110 in double support.
@@ -18,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 
 from controller.wbc.layout import Layout
-from controller.wbc.qp_types import INF, Bound, Equality, Inequality
+from controller.wbc.qp_types import INF, Bound, Equality, Inequality, QPProblem
 
 
 def dynamics(layout: Layout, M: np.ndarray, h: np.ndarray, Jc: np.ndarray) -> Equality:
@@ -87,3 +88,20 @@ def joint_limits(layout: Layout, q: np.ndarray, qd: np.ndarray, q_min: np.ndarra
     lower = np.minimum(np.minimum(np.maximum(lower, -qdd_max), qdd_max), upper - 1e-6)
     upper = np.maximum(np.minimum(np.maximum(upper, -qdd_max), qdd_max), lower + 1e-6)
     return Bound(lower, upper, slice(layout.nv - n, layout.nv))
+
+
+def relax_joint_limits(problem: QPProblem, joints: slice) -> QPProblem:
+    """The problem with every joint's acceleration bounds widened to contain q̈ = 0:
+    min(l, 0) ≤ q̈ ≤ max(u, 0) on x[joints].
+
+    The joint-limit bounds can ask for more acceleration than the torque limits allow: a joint
+    moving fast toward its limit, or already past it, must be pushed back at up to qdd_max. With
+    several such joints at once (seen: a 30 N·s side push while walking on straight legs, the
+    stance knee at its minimum angle, the swing hip at 7–14 rad/s) the QP has no solution, and
+    the controller would hold, then damp, and the robot falls. Relaxed, a joint may coast but is
+    never driven further toward the limit than its bound allows; everything else is unchanged.
+    """
+    lb, ub = problem.lb.copy(), problem.ub.copy()
+    lb[joints] = np.minimum(lb[joints], 0.0)
+    ub[joints] = np.maximum(ub[joints], 0.0)
+    return problem._replace(lb=lb, ub=ub)

@@ -32,7 +32,7 @@ def motion_task(layout: Layout, J: np.ndarray, Jdot_v: np.ndarray, a_desired: np
                 weight: float | np.ndarray) -> Residual:
     """min ½ ‖J q̈ + J̇v − a_des‖²_W: the residual J q̈ − (a_des − J̇v) on the q̈ block."""
     r = a_desired - Jdot_v
-    w = np.full(len(r), weight) if np.ndim(weight) == 0 else weight
+    w = weight if isinstance(weight, np.ndarray) else np.full(len(r), weight)
     return Residual(J, r, w, layout.qdd)
 
 

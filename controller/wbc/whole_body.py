@@ -6,6 +6,7 @@ and the proxsuite object is created once and warm-started (DESIGN §5).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +18,7 @@ from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.layout import Layout
 from controller.wbc.qp_types import Objective, QPProblem, Residual, assemble
 from controller.wbc.references import FrameReference, WbcReferences
-from controller.wbc.solver import QPFailed, QPSolution, SolverSettings, WarmStartedQP
+from controller.wbc.solver import QPFailed, QPSolution, QPStatus, SolverSettings, WarmStartedQP
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
 
@@ -68,6 +69,9 @@ class WbcConfig:
     joint_limit_margin: float = 0.03  # rad kept from every joint limit (knee: from straight)
     joint_limit_qdd_max: float = 500.0  # rad/s², bound on the joint-limit rows
     knee_min_angle: float = 0.2  # rad, knees never straighter than this (singularity)
+    # when the warm and the cold solve both fail, solve once more with every joint's acceleration
+    # bounds widened to contain q̈ = 0 (constraints.relax_joint_limits) before holding
+    relax_joint_limits: bool = True
     solver: SolverSettings = field(default_factory=SolverSettings)
 
 
@@ -88,6 +92,7 @@ class WholeBodyController:
         self.layouts = {c: Layout(robot.nv, k, c) for c in CONTACT_SETS}
         self.layout = self.layouts[SIDES]  # both feet loaded: the largest QP
         self.tau_max = robot.torque_limits()
+        self.tau_min = -self.tau_max
         self.damping = np.array(robot.model.damping[6:])
         self.joints = slice(6, robot.nv)
         w = config.weights
@@ -231,21 +236,37 @@ class WholeBodyController:
 
     def solve(self, terms: RigidBodyTerms, problem: QPProblem) -> WbcOutput:
         """Solve the last built problem (raises QPFailed) and recover the joint torques from the
-        actuated rows; `forces` lists every corner of both feet (zeros on an unloaded foot)."""
+        actuated rows; `forces` lists every corner of both feet (zeros on an unloaded foot).
+        The output's `problem` is the one solved: the relaxed one if the joint limits were."""
         contacts, Jc = self._built
         L = self.layouts[contacts]
         if problem.H.shape[0] != L.n:
             raise ValueError(f"problem has {problem.H.shape[0]} variables; the last build ({contacts}) has {L.n}")
-        solution = self.qps[contacts].solve(problem)
+        solution, problem = self._solve(self.qps[contacts], problem)
         x = solution.x
         tau = K.joint_torques(L, terms.M, terms.h, Jc, x)
         if self.config.compensate_joint_damping:
             tau = tau + self.damping * terms.v[6:]
-        tau = np.clip(tau, -self.tau_max, self.tau_max)
+        tau = np.minimum(np.maximum(tau, self.tau_min), self.tau_max)  # np.clip's result, faster
         f_all = np.zeros_like(self.f_previous)
         f_all[self.force_index[contacts]] = x[L.forces]
         self.f_previous = f_all
         return WbcOutput(tau, x[L.qdd], f_all.reshape(-1, 3), solution, problem, contacts)
+
+    def _solve(self, qp: WarmStartedQP, problem: QPProblem) -> tuple[QPSolution, QPProblem]:
+        """(solution, the problem it solves): warm, then cold (WarmStartedQP.solve), then cold
+        with the joint-limit bounds relaxed (K.relax_joint_limits); raises QPFailed if all fail."""
+        start = time.perf_counter()
+        try:
+            return qp.solve(problem), problem
+        except QPFailed:
+            if not self.config.relax_joint_limits:
+                raise
+            relaxed = K.relax_joint_limits(problem, self.joints)
+            solution = qp.solve(relaxed)
+        solution.status = QPStatus.SOLVED_RELAXED
+        solution.solve_time_ms = (time.perf_counter() - start) * 1e3  # every attempt of the tick
+        return solution, relaxed
 
 
 CONTACT_SETS: tuple[tuple[str, ...], ...] = (SIDES, SIDES[:1], SIDES[1:])  # both feet, one, the other
