@@ -98,8 +98,9 @@ def relax_joint_limits(problem: QPProblem, joints: slice) -> QPProblem:
     moving fast toward its limit, or already past it, must be pushed back at up to qdd_max. With
     several such joints at once (seen: a 30 N·s side push while walking on straight legs, the
     stance knee at its minimum angle, the swing hip at 7–14 rad/s) the QP has no solution, and
-    the controller would hold, then damp, and the robot falls. Relaxed, a joint may coast but is
-    never driven further toward the limit than its bound allows; everything else is unchanged.
+    the controller would hold, then damp, and the robot falls. Relaxed, a joint that had to be
+    pushed back may instead coast for the tick (q̈ = 0: a joint moving toward its limit keeps its
+    speed); bounds that already contained 0 and everything else are unchanged.
     """
     lb, ub = problem.lb.copy(), problem.ub.copy()
     lb[joints] = np.minimum(lb[joints], 0.0)

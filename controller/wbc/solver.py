@@ -26,7 +26,7 @@ class QPStatus(IntEnum):
     SOLVED_COLD = 1  # warm start failed, cold re-solve succeeded
     FAILED_HOLD = 2  # every solve failed; the controller holds the last torques for a tick
     FAILED_DAMPING = 3  # failed again; the controller commands damping
-    SOLVED_RELAXED = 4  # warm and cold failed; solved with the joint-limit bounds relaxed to hold q̈ = 0
+    SOLVED_RELAXED = 4  # warm and cold failed; solved with the joint-limit bounds relaxed to contain q̈ = 0
 
 
 class QPFailed(RuntimeError):

@@ -4,7 +4,7 @@ Past a joint limit, or racing toward it, a joint's acceleration bound asks for a
 to qdd_max (500 rad/s²). Several such joints at once can ask for more than the torque limits
 give, and the warm and the cold solve then both fail (seen in a fall: a 30 N·s side push while
 walking on straighter legs). Here the stance leg's six joints are bounded to accelerate at
-≥ 300 rad/s², as joint_limits bounds joints 0.0075 rad past their lower limits.
+≥ 300 rad/s², as joint_limits bounds a joint at its lower limit moving toward it at 7.5 rad/s.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from quickster_hil.model import load_model, neutral_standing
 from quickster_hil.robot import SIDES
 from scenarios import leg_v_indices, scenario
 
-PUSH_BACK = 300.0  # rad/s², = 2 (q_min − q)/h² for q 0.0075 rad below q_min (h = 0.05 s)
+PUSH_BACK = 300.0  # rad/s², = 2 (q_min − q − q̇ h)/h² at q = q_min, q̇ = −7.5 rad/s (h = 0.05 s)
 
 
 @pytest.fixture(scope="module")
