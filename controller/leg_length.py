@@ -4,13 +4,16 @@ The leg length l is the distance from the hip-pitch to the ankle-pitch joint cen
 touchdown the stance leg HOLDs its length l₀; once the CoM is within `straighten_distance`
 of the stance foot it STRAIGHTENs at constant acceleration l̈_str toward l_max; after the
 fraction β of stance time it COLLAPSEs at constant acceleration −l̈_cl. The output l̈_des is
-realised in the QP by the leg-length row J_l q̈ + J̇_l v = l̈_des; for a leg whose hip and
-ankle joint centres lie on the thigh and shin axes J_l has only the knee column, so this is
-the paper's knee acceleration (tests check it).
+realised in the QP by the leg-length row J_l q̈ + J̇_l v = l̈_des. When the hip-pitch centre
+is fixed on the knee's parent body and the ankle-pitch centre on its child (this robot; checked
+on the model at start-up), l depends on the knee angle θ alone, l² = P + B sin θ + C cos θ, and
+the row is the paper's knee acceleration l̈ = l′(θ) θ̈ + l″(θ) θ̇² (`KneeChain`); any other leg
+uses the general two-point form.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -90,28 +93,62 @@ class LegLengthKinematics:
     Jdot_v: float  # m/s², l̈ at q̈ = 0
 
 
+@dataclass(frozen=True)
+class KneeChain:
+    """l² = P + B sin θ + C cos θ [m²] for the knee angle θ = q[iq] (rate v[iv]): the squared
+    distance |h − R(θ) a|² of a point h on the knee's parent body and a point a on its child,
+    R(θ) the knee's rotation (Rodrigues' formula is affine in sin θ and cos θ)."""
+
+    iq: int
+    iv: int
+    P: float
+    B: float
+    C: float
+
+    def length(self, theta: float) -> float:
+        return math.sqrt(self.P + self.B * math.sin(theta) + self.C * math.cos(theta))
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> LegLengthKinematics:
+        """l, l̇ = l′ θ̇, J_l = l′ e_knee, J̇_l v = l″ θ̇², with 2 l l′ = (l²)′ and
+        l′² + l l″ = (l²)″ / 2."""
+        theta, theta_dot = float(q[self.iq]), float(v[self.iv])
+        sin, cos = math.sin(theta), math.cos(theta)
+        l = math.sqrt(self.P + self.B * sin + self.C * cos)
+        dl = (self.B * cos - self.C * sin) / (2.0 * l)
+        ddl = (-0.5 * (self.B * sin + self.C * cos) - dl * dl) / l
+        J = np.zeros(len(v))
+        J[self.iv] = dl
+        return LegLengthKinematics(l, dl * theta_dot, J, ddl * theta_dot * theta_dot)
+
+
 class LegGeometry:
-    """Hip-pitch and ankle-pitch joint frames of each leg, and the straight-leg length."""
+    """Hip-pitch and ankle-pitch joint frames of each leg, the straight-leg length, and each
+    leg's `KneeChain` where the model admits one."""
+
+    CHECK_TOLERANCE = 1e-9  # m, closed form against forward kinematics at random configurations
 
     def __init__(self, robot: RobotModel):
         cfg = robot.files.config
         self.frames = {s: (robot.model.getFrameId(cfg.legs[s].hip_pitch_joint),
                            robot.model.getFrameId(cfg.legs[s].ankle_pitch_joint)) for s in SIDES}
         self.full_length = self._straight_length(robot)
+        self.knee_chains = {s: knee_chain(robot, cfg.legs[s].knee_joint, self.frames[s], self.CHECK_TOLERANCE)
+                            for s in SIDES}
 
     def _straight_length(self, robot: RobotModel) -> float:
-        q = pin.neutral(robot.model)
-        data = robot.model.createData()
-        pin.framesForwardKinematics(robot.model, data, q)
-        hip, ankle = self.frames["left"]
-        return float(np.linalg.norm(data.oMf[hip].translation - data.oMf[ankle].translation))
+        return _distance(robot, pin.neutral(robot.model), *self.frames["left"])
 
     def kinematics(self, terms, side: str) -> LegLengthKinematics:
-        """l = ‖p_h − p_a‖, l̇ = uᵀ v_rel, J_l = uᵀ (J_h − J_a),
-        J̇_l v = uᵀ (a_h − a_a)|_{q̈=0} + (‖v_rel‖² − (uᵀ v_rel)²) / l."""
-        return terms.memo(("leg_length", side), lambda: self._kinematics(terms, side))
+        """l, l̇, J_l, J̇_l v of one leg (cached for the tick): the knee's closed form, or
+        `kinematics_from_frames`."""
+        chain = self.knee_chains[side]
+        if chain is None:
+            return terms.memo(("leg_length", side), lambda: self.kinematics_from_frames(terms, side))
+        return terms.memo(("leg_length", side), lambda: chain.kinematics(terms.q, terms.v))
 
-    def _kinematics(self, terms, side: str) -> LegLengthKinematics:
+    def kinematics_from_frames(self, terms, side: str) -> LegLengthKinematics:
+        """Any leg: l = ‖p_h − p_a‖, l̇ = uᵀ v_rel, J_l = uᵀ (J_h − J_a),
+        J̇_l v = uᵀ (a_h − a_a)|_{q̈=0} + (‖v_rel‖² − (uᵀ v_rel)²) / l."""
         hip, ankle = self.frames[side]
         p_h, v_h, J_h, a_h = terms.point(hip)
         p_a, v_a, J_a, a_a = terms.point(ankle)
@@ -122,6 +159,42 @@ class LegGeometry:
         l_dot = float(u @ v_rel)
         Jdot_v = float(u @ (a_h - a_a) + (v_rel @ v_rel - l_dot * l_dot) / l)
         return LegLengthKinematics(l, l_dot, u @ (J_h - J_a), Jdot_v)
+
+
+def knee_chain(robot: RobotModel, knee: str, frames: tuple[int, int], tolerance: float) -> KneeChain | None:
+    """The leg's KneeChain, fitted from l² at θ = 0, π/2, π, if it reproduces the forward
+    kinematics' hip-to-ankle distance within `tolerance` at random configurations of the whole
+    robot (so l depends on the knee alone); else None."""
+    model = robot.model
+    joint = model.joints[model.getJointId(knee)]
+    if joint.nq != 1 or joint.nv != 1:
+        return None
+    iq, q0 = joint.idx_q, pin.neutral(model)
+
+    def squared(theta: float) -> float:
+        q = q0.copy()
+        q[iq] = theta
+        return _distance(robot, q, *frames) ** 2
+
+    at_0, at_half_pi, at_pi = squared(0.0), squared(math.pi / 2), squared(math.pi)
+    chain = KneeChain(iq, joint.idx_v, 0.5 * (at_0 + at_pi), at_half_pi - 0.5 * (at_0 + at_pi),
+                      0.5 * (at_0 - at_pi))
+    rng = np.random.default_rng(0)
+    lower, upper = np.maximum(model.lowerPositionLimit[7:], -3.0), np.minimum(model.upperPositionLimit[7:], 3.0)
+    for _ in range(8):
+        q = q0.copy()
+        q[:3], q[3:7] = rng.normal(size=3), rng.normal(size=4)
+        q[3:7] /= np.linalg.norm(q[3:7])
+        q[7:] = rng.uniform(lower, upper)
+        if abs(chain.length(q[iq]) - _distance(robot, q, *frames)) > tolerance:
+            return None
+    return chain
+
+
+def _distance(robot: RobotModel, q: np.ndarray, frame_a: int, frame_b: int) -> float:
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return float(np.linalg.norm(data.oMf[frame_a].translation - data.oMf[frame_b].translation))
 
 
 class LegLengthController:

@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController, Phase
+from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController, Phase, knee_chain
 from controller.wbc.kinematics import RigidBodyTerms
 from quickster_hil.model import load_model, neutral_standing
 
@@ -84,6 +84,39 @@ def test_leg_length_jacobian_is_the_knee_column_and_matches_finite_differences(r
         l_plus = legs.kinematics(terms, side).l
         terms.update(q, v)
         assert (l_plus - lk.l) / eps == pytest.approx(lk.J @ v, rel=1e-4, abs=1e-7)
+
+
+def test_knee_closed_form_equals_the_two_point_form_at_random_states(robot):
+    """l² = P + B sin θ + C cos θ of the knee gives the same l, l̇, J_l, J̇_l v as the distance
+    of the hip-pitch and ankle-pitch centres from Pinocchio's frames, anywhere in the joint
+    ranges and at large velocities."""
+    legs = LegGeometry(robot)
+    assert all(legs.knee_chains[s] is not None for s in ("left", "right"))
+    terms = RigidBodyTerms(robot)
+    rng = np.random.default_rng(7)
+    lower, upper = robot.model.lowerPositionLimit[7:], robot.model.upperPositionLimit[7:]
+    for _ in range(50):
+        q, _ = neutral_standing(robot)
+        q[7:] = rng.uniform(lower, upper)
+        v = 3.0 * rng.normal(size=robot.nv)
+        terms.update(q, v)
+        for side in ("left", "right"):
+            closed = legs.knee_chains[side].kinematics(q, v)
+            frames = legs.kinematics_from_frames(terms, side)
+            assert closed.l == pytest.approx(frames.l, abs=1e-12)
+            assert closed.l_dot == pytest.approx(frames.l_dot, abs=1e-11)
+            np.testing.assert_allclose(closed.J, frames.J, atol=1e-12)
+            assert closed.Jdot_v == pytest.approx(frames.Jdot_v, abs=1e-9)
+            assert legs.kinematics(terms, side).l == closed.l  # the closed form is what is used
+
+
+def test_no_knee_chain_when_the_length_depends_on_other_joints(robot):
+    """Hip pitch to sole: the ankle joints lie between, so the fit fails its check and the
+    general form is used."""
+    cfg = robot.files.config.legs["left"]
+    hip, sole = robot.model.getFrameId(cfg.hip_pitch_joint), robot.sole_frame["left"]
+    assert knee_chain(robot, cfg.knee_joint, (hip, sole), 1e-9) is None
+    assert knee_chain(robot, cfg.knee_joint, LegGeometry(robot).frames["left"], 1e-9) is not None
 
 
 def test_l_max_shortens_linearly_with_the_commanded_speed(robot):
