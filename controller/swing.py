@@ -61,30 +61,35 @@ def wrap_angle(angle: float) -> float:
 
 
 def quintic(p0, v0, a0, p1, v1, a1, tau: float) -> np.ndarray:
-    """Coefficients c[0..5] (rows) of p(t) = Σ c_i tⁱ matching (p, v, a) at t = 0 and t = tau.
-
-    With d = p1 − (p0 + v0 τ + a0 τ²/2), e = v1 − (v0 + a0 τ), f = a1 − a0:
-    c3 = (20 d − 8 e τ + f τ²)/(2τ³), c4 = (−30 d + 14 e τ − 2 f τ²)/(2τ⁴), c5 = (12 d − 6 e τ + f τ²)/(2τ⁵).
-    Works on floats or on equal-length arrays (one column per coordinate).
+    """Coefficients c[0..5] (rows) of p(t) = Σ c_i tⁱ matching (p, v, a) at t = 0 and t = tau:
+    c = Q(τ) [p0; v0; a0; p1; v1; a1], the closed form
+    c0 = p0, c1 = v0, c2 = a0/2,
+    c3 = (20 (p1 − p0) − (12 v0 + 8 v1) τ − (3 a0 − a1) τ²) / (2τ³),
+    c4 = (30 (p0 − p1) + (16 v0 + 14 v1) τ + (3 a0 − 2 a1) τ²) / (2τ⁴),
+    c5 = (12 (p1 − p0) − 6 (v0 + v1) τ − (a0 − a1) τ²) / (2τ⁵).
+    Works on floats or on equal-length arrays (one column per coordinate), in one product.
     """
     t, t2 = tau, tau * tau
-    d = p1 - (p0 + v0 * t + 0.5 * a0 * t2)
-    e = v1 - (v0 + a0 * t)
-    f = a1 - a0
-    k3 = 1.0 / (2.0 * t2 * t)
-    c3 = (20.0 * d - 8.0 * e * t + f * t2) * k3
-    c4 = (-30.0 * d + 14.0 * e * t - 2.0 * f * t2) * (k3 / t)
-    c5 = (12.0 * d - 6.0 * e * t + f * t2) * (k3 / t2)
-    return np.array([p0, v0, 0.5 * a0, c3, c4, c5])
+    k3 = 0.5 / (t2 * t)
+    k4, k5 = k3 / t, k3 / t2
+    Q = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                  [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+                  [0.0, 0.0, 0.5, 0.0, 0.0, 0.0],
+                  [-20.0 * k3, -12.0 * t * k3, -3.0 * t2 * k3, 20.0 * k3, -8.0 * t * k3, t2 * k3],
+                  [30.0 * k4, 16.0 * t * k4, 3.0 * t2 * k4, -30.0 * k4, 14.0 * t * k4, -2.0 * t2 * k4],
+                  [-12.0 * k5, -6.0 * t * k5, -t2 * k5, 12.0 * k5, -6.0 * t * k5, t2 * k5]])
+    return Q @ np.array([p0, v0, a0, p1, v1, a1], dtype=float)
 
 
-def evaluate(c: np.ndarray, t: float) -> tuple:
-    """(p, v, a) of a quintic at t (floats or arrays, as the coefficients)."""
-    c0, c1, c2, c3, c4, c5 = c
-    p = c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5))))
-    v = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
-    a = 2.0 * c2 + t * (6.0 * c3 + t * (12.0 * c4 + t * 20.0 * c5))
-    return p, v, a
+def evaluate(c: np.ndarray, t: float) -> np.ndarray:
+    """Rows (p, v, a) of a quintic at t, B(t) c with B's rows dⁱ/dtⁱ [1, t, …, t⁵], i = 0, 1, 2
+    (each row a float or an array, as the coefficients)."""
+    t2 = t * t
+    t3 = t2 * t
+    B = np.array([[1.0, t, t2, t3, t3 * t, t3 * t2],
+                  [0.0, 1.0, 2.0 * t, 3.0 * t2, 4.0 * t3, 5.0 * t3 * t],
+                  [0.0, 0.0, 2.0, 6.0 * t, 12.0 * t2, 20.0 * t3]])
+    return B @ c
 
 
 _ZERO3 = np.zeros(3)

@@ -9,6 +9,7 @@ from the trailing to the leading foot.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -257,9 +258,9 @@ class Walker:
 
 
 def _mean_yaw(a: float, b: float) -> float:
-    return float(np.arctan2(np.sin(a) + np.sin(b), np.cos(a) + np.cos(b)))
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
 
 
 def _pitch(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])

@@ -82,13 +82,13 @@ def quat_from_axis_angle_wxyz(axis, angle: float) -> np.ndarray:
 
 
 def rotation_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def yaw_of(R: np.ndarray) -> float:
     """Heading angle of a rotation: the yaw of its x axis projected on the ground [rad]."""
-    return float(np.arctan2(R[1, 0], R[0, 0]))
+    return math.atan2(R[1, 0], R[0, 0])
 
 
 def skew(v) -> np.ndarray:
