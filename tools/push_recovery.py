@@ -41,10 +41,7 @@ def main() -> None:
     parser.add_argument("--push-time", type=float, default=8.0)
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--max-impulse", type=float, default=80.0)
-    parser.add_argument("--state-source", choices=("truth", "estimate"), default="truth")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--controller-set", action="append", default=[], metavar="KEY=VALUE",
-                        help="controller config override for every trial (repeatable), e.g. an ablation")
+    trials.add_trial_arguments(parser, state_source="truth")
     args = parser.parse_args()
     directions = [0, 45, 90, 135, 180, 225, 270, 315]
     with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:

@@ -69,10 +69,7 @@ def main() -> None:
     parser.add_argument("--offsets", default="0,0.15,0.3,0.45", help="s after --drop-time, comma-separated")
     parser.add_argument("--iterations", type=int, default=4)
     parser.add_argument("--max-drop", type=float, default=0.3, help="m")
-    parser.add_argument("--state-source", choices=("truth", "estimate"), default="estimate")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--controller-set", action="append", default=[], metavar="KEY=VALUE",
-                        help="controller config override for every trial (repeatable), e.g. an ablation")
+    trials.add_trial_arguments(parser, state_source="estimate")
     args = parser.parse_args()
     times = [args.drop_time + float(o) for o in args.offsets.split(",")]
     with tempfile.TemporaryDirectory() as tmp, futures.ThreadPoolExecutor(args.jobs) as pool:

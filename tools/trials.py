@@ -4,6 +4,7 @@ the bisection on the largest survived disturbance."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import socket
 import subprocess
@@ -48,3 +49,11 @@ def bisect(survives: Callable[[float], bool], largest: float, iterations: int) -
         else:
             hi = mid
     return lo, hi
+
+
+def add_trial_arguments(parser: argparse.ArgumentParser, state_source: str) -> None:
+    """--state-source, --jobs and --controller-set, as every survival benchmark takes them."""
+    parser.add_argument("--state-source", choices=("truth", "estimate"), default=state_source)
+    parser.add_argument("--jobs", type=int, default=2, help="trials at a time")
+    parser.add_argument("--controller-set", action="append", default=[], metavar="KEY=VALUE",
+                        help="controller config override for every trial (repeatable), e.g. an ablation")
