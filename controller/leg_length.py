@@ -105,9 +105,6 @@ class KneeChain:
     B: float
     C: float
 
-    def length(self, theta: float) -> float:
-        return math.sqrt(self.P + self.B * math.sin(theta) + self.C * math.cos(theta))
-
     def kinematics(self, q: np.ndarray, v: np.ndarray) -> LegLengthKinematics:
         """l, l̇ = l′ θ̇, J_l = l′ e_knee, J̇_l v = l″ θ̇², with 2 l l′ = (l²)′ and
         l′² + l l″ = (l²)″ / 2."""
@@ -142,9 +139,8 @@ class LegGeometry:
         """l, l̇, J_l, J̇_l v of one leg (cached for the tick): the knee's closed form, or
         `kinematics_from_frames`."""
         chain = self.knee_chains[side]
-        if chain is None:
-            return terms.memo(("leg_length", side), lambda: self.kinematics_from_frames(terms, side))
-        return terms.memo(("leg_length", side), lambda: chain.kinematics(terms.q, terms.v))
+        return terms.memo(("leg_length", side), lambda: self.kinematics_from_frames(terms, side)
+                          if chain is None else chain.kinematics(terms.q, terms.v))
 
     def kinematics_from_frames(self, terms, side: str) -> LegLengthKinematics:
         """Any leg: l = ‖p_h − p_a‖, l̇ = uᵀ v_rel, J_l = uᵀ (J_h − J_a),
@@ -186,7 +182,7 @@ def knee_chain(robot: RobotModel, knee: str, frames: tuple[int, int], tolerance:
         q[:3], q[3:7] = rng.normal(size=3), rng.normal(size=4)
         q[3:7] /= np.linalg.norm(q[3:7])
         q[7:] = rng.uniform(lower, upper)
-        if abs(chain.length(q[iq]) - _distance(robot, q, *frames)) > tolerance:
+        if abs(chain.kinematics(q, np.zeros(model.nv)).l - _distance(robot, q, *frames)) > tolerance:
             return None
     return chain
 
