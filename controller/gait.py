@@ -44,7 +44,12 @@ class GaitConfig:
     max_command: tuple[float, float, float] = (2.0, 0.5, 1.0)  # |vx|, |vy|, |yaw rate| limits
     min_step_width: float = 0.14  # m, lateral sole-centre spacing never below this (soles are 0.12 wide)
     closing_step_margin: float = 0.06  # m, nominal closing side-step stays this far above min_step_width
-    max_step_width: float = 0.6  # m
+    # m, the widest lateral step. A 30 N s side push that comes as the foot on its side is about
+    # to land, or has just landed, leaves the next step (the other foot, which cannot cross)
+    # at min_step_width and the one after it at this limit, step after step: at 0.6 m the
+    # robot side-stepped ever faster and fell at 3 of 12 gait phases (0.5 m/s, truth); at
+    # 0.75 m (hip roll ~18 deg of its 40) it caught every push (tools/push_phases.py, README)
+    max_step_width: float = 0.75
     max_step_length: float = 0.85  # m, |forward/backward reach| from the stance foot
 
     def __post_init__(self) -> None:

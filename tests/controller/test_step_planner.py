@@ -64,7 +64,7 @@ def test_turning_places_the_foot_in_the_turned_frame():
     assert angle == pytest.approx(0.5 * p.T, abs=1e-9)
 
 
-def test_the_swing_foot_never_crosses_under_the_stance_foot():
+def test_the_step_target_never_crosses_under_the_stance_foot_and_stays_within_reach():
     p = planner()
     g = GaitConfig()
     # moving hard toward the left while the left foot swings... and the right foot swinging
@@ -73,6 +73,9 @@ def test_the_swing_foot_never_crosses_under_the_stance_foot():
     assert plan.clamp_error > 0.0
     far = p.plan(*state(0.6, 0.0, 2.0, 0.0), 0.0, 0.3, np.zeros(3), 0.275, "left")
     assert abs(far.touchdown_in_world[0]) <= g.max_step_length + 1e-12
+    wide = p.plan(*state(0.0, 0.3, 0.0, 3.0), 0.0, 0.3, np.zeros(3), 0.275, "left")
+    assert wide.touchdown_in_world[1] == pytest.approx(g.max_step_width, abs=1e-12)
+    assert wide.clamp_error > 0.0
 
 
 @pytest.mark.parametrize("vx, lam", [(0.5, 0.0), (1.0, 0.0), (1.2, 0.3), (1.4, 0.6), (2.0, 0.6)])
