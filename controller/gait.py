@@ -48,7 +48,8 @@ class GaitConfig:
     # to land, or has just landed, leaves the next step (the other foot, which cannot cross)
     # at min_step_width and the one after it at this limit, step after step: at 0.6 m the
     # robot side-stepped ever faster and fell at 3 of 12 gait phases (0.5 m/s, truth); at
-    # 0.75 m (hip roll ~18 deg of its 40) it caught every push (tools/push_phases.py, README)
+    # 0.75 m (hip roll ~18 deg of its 40) 46 of 48 lateral phase samples survive
+    # (tools/push_phases.py; README, docs/notation.md departure 6)
     max_step_width: float = 0.75
     max_step_length: float = 0.85  # m, |forward/backward reach| from the stance foot
 
