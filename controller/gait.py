@@ -61,6 +61,8 @@ class GaitConfig:
         check(0.0 <= self.double_support_fraction < 1.0, "gait.double_support_fraction", "must be in [0, 1)")
         check(0.05 < self.stance_width < 0.6, "gait.stance_width", "must be in (0.05, 0.6) m")
         check(all(a > 0 for a in self.max_accel), "gait.max_accel", "must be positive")
+        check(0.0 < self.min_step_width < self.max_step_width, "gait.max_step_width",
+              "must exceed min_step_width > 0")
 
     @property
     def T_ds(self) -> float:

@@ -31,6 +31,11 @@ class SwingConfig:
     fast_touchdown_speed: float = 0.5  # m/s
     fast_touchdown_speeds: tuple[float, float] = (1.0, 1.4)
     freeze_fraction: float = 0.85  # the target stops moving after this fraction of swing
+    # ... unless the step law's target moves this far from the frozen one: then it follows the
+    # law to touchdown (a push late in swing; a 30 N s side push moved it 84 mm in 70 ms, while
+    # unpushed it moves <= 35 mm over the frozen part at 0.5-1.5 m/s; docs/notation.md
+    # departure 15). inf: always frozen.
+    release_distance: float = 0.06  # m
     early_contact_fraction: float = 0.5  # contact after this fraction of swing = touchdown
     max_extension: float = 0.25  # s, longest late extension before touchdown is forced
     # Late touchdown (past the nominal duration, still no contact: a terrain drop): "track" lets
@@ -49,6 +54,7 @@ class SwingConfig:
     def __post_init__(self) -> None:
         check(self.height > 0, "swing.height", "must be > 0")
         check(0.0 < self.freeze_fraction <= 1.0, "swing.freeze_fraction", "must be in (0, 1]")
+        check(self.release_distance > 0, "swing.release_distance", "must be > 0 (inf: never release)")
         check(0.0 <= self.early_contact_fraction < 1.0, "swing.early_contact_fraction", "must be in [0, 1)")
         check(self.late_target in ("track", "hold"), "swing.late_target", "must be 'track' or 'hold'")
         check(self.late_horizon > SwingTrajectory.MIN_HORIZON, "swing.late_horizon",
@@ -114,6 +120,7 @@ class SwingTrajectory:
         self._z = quintic(z0, 0.0, 0.0, z0 + config.height, 0.0, 0.0, 0.5 * duration)
         self._z_t0, self._z_descending = 0.0, False
         self.target = np.array([self.p_start[0], self.p_start[1], self.p_start[2], yaw_start])
+        self.released = False  # the frozen target was let go (SwingConfig.release_distance)
 
     def speed_up(self, t: float) -> None:
         """Shorten the swing to land as soon as allowed (never lengthens it)."""
@@ -139,7 +146,7 @@ class SwingTrajectory:
         # it sits on the target at rest.
         xy_yaw = evaluate(self._xy_yaw, min(t - self._t_plan, self._horizon))
         tracking_late = t >= self.duration and self.config.late_target == "track"
-        if t < self.config.freeze_fraction * self.duration or tracking_late:
+        if t < self.config.freeze_fraction * self.duration or tracking_late or self._release(p_target):
             yaw_now = float(xy_yaw[0][2])
             yaw_target = yaw_now + wrap_angle(yaw_target - yaw_now)  # turn the short way round
             self.target = np.array([p_target[0], p_target[1], p_target[2], yaw_target])
@@ -149,6 +156,14 @@ class SwingTrajectory:
             self._t_plan, self._horizon = t, horizon
         z, vz, az = self._height(t)
         return self._reference(xy_yaw, (z, vz, az))
+
+    def _release(self, p_target: np.ndarray) -> bool:
+        """Whether a frozen target follows the law again: for the rest of the swing once the law's
+        target is release_distance from it (horizontal distance)."""
+        if not self.released:
+            d = p_target[:2] - self.target[:2]
+            self.released = bool(d @ d > self.config.release_distance ** 2)
+        return self.released
 
     def _height(self, t: float) -> tuple[float, float, float]:
         if t >= self.duration:  # late: keep descending until contact

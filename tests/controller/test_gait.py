@@ -5,6 +5,7 @@ import pytest
 
 from controller.gait import CommandLimiter, GaitConfig, GaitStateMachine, Mode
 from controller.swing import SwingConfig
+from quickster_hil.config import ConfigError
 
 DT = 0.001
 NO_CONTACT = {"left": True, "right": False}
@@ -75,3 +76,9 @@ def test_command_slew_and_limits():
     for _ in range(100):
         v = lim.update(np.array([5.0, -5.0, 5.0]), 0.1)
     np.testing.assert_allclose(v, np.array(cfg.max_command) * np.array([1, -1, 1]))
+
+
+@pytest.mark.parametrize("widths", [(0.3, 0.3), (0.3, 0.2), (0.0, 0.5)])
+def test_the_widest_step_must_exceed_the_narrowest(widths):
+    with pytest.raises(ConfigError, match="gait.max_step_width"):
+        GaitConfig(min_step_width=widths[0], max_step_width=widths[1])

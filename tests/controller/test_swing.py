@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from controller.swing import SwingConfig, SwingTrajectory, evaluate, quintic, wrap_angle
+from quickster_hil.config import ConfigError
 
 
 def test_quintic_meets_its_boundary_conditions():
@@ -12,8 +13,8 @@ def test_quintic_meets_its_boundary_conditions():
         np.testing.assert_allclose([float(v) for v in evaluate(c, t)], expected, atol=1e-12)
 
 
-def run_swing(targets, dt=0.001, duration=0.55):
-    swing = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, duration)
+def run_swing(targets, dt=0.001, duration=0.55, config=None):
+    swing = SwingTrajectory(config or SwingConfig(), np.zeros(3), 0.0, duration)
     refs = []
     for k in range(int(duration / dt) + 1):
         refs.append(swing.update(k * dt, *targets(k * dt)))
@@ -38,9 +39,18 @@ def test_a_target_jump_mid_swing_keeps_position_and_velocity_continuous():
     np.testing.assert_allclose(refs[-1].p[:2], [0.45, 0.0], atol=2e-3)
 
 
-def test_target_frozen_late_in_swing():
-    swing, refs = run_swing(lambda t: (np.array([0.3 if t < 0.5 else 0.6, 0.0, 0.0]), 0.0))
-    assert refs[-1].p[0] == pytest.approx(0.3, abs=2e-3)  # moved after freeze_fraction: ignored
+def test_target_frozen_late_in_swing_unless_it_moves_past_the_release_distance():
+    d = SwingConfig().release_distance  # freeze from 0.85 x 0.55 = 0.4675 s
+    swing, refs = run_swing(lambda t: (np.array([0.3 if t < 0.5 else 0.3 + 0.8 * d, 0.0, 0.0]), 0.0))
+    assert refs[-1].p[0] == pytest.approx(0.3, abs=2e-3) and not swing.released  # a small move: ignored
+    # a push: the target jumps 1.5 d sideways at 0.49 s, then creeps back 0.8 d: followed to touchdown
+    swing, refs = run_swing(lambda t: (np.array([0.3, 0.0 if t < 0.49 else 1.5 * d if t < 0.51 else 0.7 * d,
+                                                 0.0]), 0.0))
+    assert swing.released
+    np.testing.assert_allclose(refs[-1].p[:2], [0.3, 0.7 * d], atol=2e-3)
+    never = SwingConfig(release_distance=float("inf"))
+    swing, refs = run_swing(lambda t: (np.array([0.3 if t < 0.5 else 0.6, 0.0, 0.0]), 0.0), config=never)
+    assert refs[-1].p[0] == pytest.approx(0.3, abs=2e-3) and not swing.released
 
 
 def test_yaw_turns_the_short_way_across_pi():
@@ -115,3 +125,9 @@ def test_a_late_touchdown_follows_a_moving_target_when_tracking(mode):
     np.testing.assert_allclose(settled.p[:2], expected[:2], atol=2e-3)
     np.testing.assert_allclose(refs[-1].p[:2], expected[:2], atol=5e-4)
     assert refs[-1].v[2] == pytest.approx(-config.touchdown_speed)  # still descending to find the floor
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.05])
+def test_release_distance_must_be_positive(bad):
+    with pytest.raises(ConfigError, match="swing.release_distance"):
+        SwingConfig(release_distance=bad)
