@@ -1,10 +1,13 @@
 """Heel-to-toe rolling contact (paper §Definition of Rolling Contact, Eq. rolling_contact).
 
 The nominal CoP relative to the pendulum base (the sole centre) is r_cop = α x, x the CoM
-relative to the base, α = 0.6, clamped to the sole shrunk by a margin. At heel strike the CoM
-is behind the foot, so α x clamps to the heel; it rolls forward with the CoM in full support
-and clamps to the toe until toe-off (paper Fig. rolling_contact_CoP_travel). Disabled, the
-CoP objective sits at the sole centre (the paper's "without rolling contact" comparison).
+relative to the base in x-y, α = 0.6, clamped to the sole shrunk by a margin. At heel strike the
+CoM is behind the foot, so α x clamps to the heel; it rolls forward with the CoM in full support
+and clamps to the toe until toe-off (paper Fig. rolling_contact_CoP_travel). Laterally the CoM
+is about 10 cm inside the stance foot in steady walking, so α y sits at the sole's inner edge; after
+a side push the CoM runs over the foot and the CoP follows it toward the outer edge (an ankle
+strategy the step law sees through the measured state). Disabled, the CoP objective sits at the
+sole centre (the paper's "without rolling contact" comparison).
 """
 
 from __future__ import annotations
@@ -21,7 +24,9 @@ class RollingContactConfig:
     enabled: bool = True
     alpha: float = 0.6  # pendulum fraction α (paper: 0.6)
     margin: float = 0.02  # m, the CoP stays this far inside the sole edges
-    lateral: bool = False  # apply α x laterally as well (the paper describes heel-to-toe)
+    # Eq. (rolling_contact) is in x-y (the CoP shifts toward the CoM laterally as well): the
+    # default since 2026-12-24. False keeps the CoP on the sole's centre line (heel-to-toe only).
+    lateral: bool = True
 
     def __post_init__(self) -> None:
         check(0.0 <= self.alpha < 1.0, "rolling_contact.alpha", "must be in [0, 1)")

@@ -95,7 +95,8 @@ class StepPlanner:
         alip_config, rolling = self.config, self.rolling
         self.dz = dz
         omega = alip.omega_of(dz)
-        # Rolling contact moves the CoP heel-to-toe only, so only the sagittal pendulum lengthens.
+        # With the lateral rolling CoP off (`rolling_contact.lateral`) only the sagittal
+        # pendulum lengthens.
         effective = alip_config.rolling_prediction == "effective_omega"
         omega_x = effective_omega(omega, rolling) if effective else omega
         omega_y = effective_omega(omega, rolling) if effective and rolling.lateral else omega

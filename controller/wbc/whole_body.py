@@ -31,7 +31,10 @@ class WbcWeights:
     chest_orientation: float = 10.0
     com: tuple[float, float, float] = (30.0, 30.0, 30.0)
     pelvis_height: float = 30.0
-    angular_momentum: float = 0.2
+    # Centroidal angular-momentum damping (k̇_des = −K k). 0.05 since 2026-12-24 (was 0.2): at 0.2
+    # it outweighed the stance leg-length task and the stance knee stayed bent (docs/notation.md
+    # departure 12); at 0.05 with the lateral rolling CoP the lateral push phases all survive.
+    angular_momentum: float = 0.05
     leg_length: float = 30.0
     cop: float = 0.1  # per (N m)² of CoP moment residual
     posture: float = 0.01  # legs/spine: only a null-space preference

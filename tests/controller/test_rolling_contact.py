@@ -13,8 +13,20 @@ ON = RollingContactConfig()
 
 
 def test_cop_is_alpha_times_com_offset_inside_the_sole():
+    """Eq. (rolling_contact) in x-y: r_cop = α x while α x is inside the sole."""
     r = nominal_cop_in_sole(np.array([0.1, 0.03, 0.9]), ON, L, W)
-    np.testing.assert_allclose(r, [0.6 * 0.1, 0.0])
+    np.testing.assert_allclose(r, [0.6 * 0.1, 0.6 * 0.03])
+
+
+@pytest.mark.parametrize("y", [-0.1, 0.1])
+def test_lateral_cop_stops_at_the_side_edge_and_can_be_switched_off(y):
+    """The CoM 10 cm to one side clamps the CoP to that side's edge (less the margin); with
+    `lateral` off the CoP stays on the sole's centre line, still rolling heel to toe."""
+    r_cop = nominal_cop_in_sole(np.array([0.0, y, 0.9]), ON, L, W)
+    assert r_cop[1] == pytest.approx(np.sign(y) * (W / 2 - 0.02))
+    sagittal = RollingContactConfig(lateral=False)
+    r_cop = nominal_cop_in_sole(np.array([0.1, y, 0.9]), sagittal, L, W)
+    np.testing.assert_allclose(r_cop, [0.06, 0.0])
 
 
 @pytest.mark.parametrize("x,expected", [(-0.5, -(L / 2 - 0.02)), (0.5, L / 2 - 0.02)])
