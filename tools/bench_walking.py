@@ -116,6 +116,7 @@ def energy(args) -> None:
 
 HEIGHT_VARIANTS = {  # name: controller overrides
     "leg length": (),
+    "leg length, damping 0.2": ("wbc.weights.angular_momentum=0.2",),  # the default until 2026-12-24
     "leg length, task weight 300": ("wbc.weights.leg_length=300",),
     "constant height, standing": ('walking.height_control="pelvis_height"',),
     "constant height, 3 cm lower": ('walking.height_control="pelvis_height"',
