@@ -54,20 +54,21 @@ class LegLengthConfig:
     # l̈_cl, m/s² (applied as −l̈_cl). The paper's collapse offsets the rise of toe-off; with flat
     # stance feet it only adds CoM fall speed at touchdown (a collision loss), so it is small here.
     collapse_accel: float = 0.3
-    beta: float = 0.8  # fraction of stance time after which the leg collapses (1: it never does)
     straighten_distance: float = 0.0  # m, CoM behind the stance foot at which straightening starts (0: mid-stance)
     kp: float = 200.0  # 1/s², length hold (l_max, collapse speed limit; HOLD when walking fast)
     kd: float = 30.0  # 1/s
     # HOLD after touchdown, slow walking (below fast_l_max_speeds; from there to its upper end
-    # HOLD's gains go linearly to kp/kd and β to fast_beta, fixed per stance at touchdown). The
-    # default is the stiff hold at every speed. Measured trade-off, 0.7 m/s: the new stance leg
-    # lands shortening at ~0.4 m/s, and with kd = 30 HOLD's damping alone asks l̈ ≈ +14 m/s², the
-    # peak of the CoM height acceleration (20 ms bins) just after each touchdown: 1.21 g on the
-    # real stack. touchdown_kp/kd = 40/12 with beta = 1: 0.45 g (real stack; in-process 0.5 m/s
-    # 0.40 g, 1.0 m/s 0.72 g), but then a 30 N s push from the right (270°) at 0.5 m/s on the
-    # estimator fell, and with beta = 0.8 the 90° one: the soft hold gives up push margin.
-    touchdown_kp: float = 200.0  # 1/s²
-    touchdown_kd: float = 30.0  # 1/s
+    # HOLD's gains go linearly to kp/kd and β to fast_beta, fixed per stance at touchdown). Soft
+    # since 2026-12-24 (was 200 / 30 with β = 0.8 at every speed): the new stance leg lands
+    # shortening at ~0.4 m/s, and at kd = 30 HOLD's damping alone asks l̈ ≈ +14 m/s², the peak of
+    # the CoM height acceleration (20 ms bins) just after each touchdown. Real stack, estimator,
+    # 0.7 m/s: 0.65 g stiff, 0.42 g soft. With the damping at 0.2 the soft hold lost the 30 N s
+    # pushes of the four-push test; with 0.05 and the lateral rolling CoP it loses nothing measured
+    # (four-push test, push_recovery, 48 lateral push phases, terrain drops; docs/notation.md
+    # departure 8). β = 1: no COLLAPSE below 1 m/s (it only adds fall speed with flat feet).
+    touchdown_kp: float = 40.0  # 1/s²
+    touchdown_kd: float = 12.0  # 1/s
+    beta: float = 1.0  # fraction of stance time after which the leg collapses (1: it never does)
     fast_beta: float = 0.8
     max_speed: float = 0.3  # m/s, |l̇| limit while straightening/collapsing
 
