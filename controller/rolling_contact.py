@@ -1,4 +1,4 @@
-"""Heel-to-toe rolling contact (paper §Definition of Rolling Contact, Eq. rolling_contact).
+"""Rolling contact, heel to toe and sideways (paper §Definition of Rolling Contact, Eq. rolling_contact).
 
 The nominal CoP relative to the pendulum base (the sole centre) is r_cop = α x, x the CoM
 relative to the base in x-y, α = 0.6, clamped to the sole shrunk by a margin. At heel strike the
