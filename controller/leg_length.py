@@ -66,8 +66,10 @@ class LegLengthConfig:
     # pushes of the four-push test; with 0.05 and the lateral rolling CoP it loses nothing measured
     # (four-push test, push_recovery, 48 lateral push phases, terrain drops; docs/notation.md
     # departure 8). β = 1: no COLLAPSE below 1 m/s (it only adds fall speed with flat feet).
-    touchdown_kp: float = 40.0  # 1/s²
-    touchdown_kd: float = 12.0  # 1/s
+    # 20 / 8 since 2026-12-24 evening (40 / 12 before; with the touchdown speed 0.1, 0.7 m/s:
+    # peak z̈ 0.36 g at 40 / 12, 0.31 g at 20 / 8; docs/notation.md departure 8).
+    touchdown_kp: float = 20.0  # 1/s²
+    touchdown_kd: float = 8.0  # 1/s
     beta: float = 1.0  # fraction of stance time after which the leg collapses (1: it never does)
     fast_beta: float = 0.8
     max_speed: float = 0.3  # m/s, |l̇| limit while straightening/collapsing

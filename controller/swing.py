@@ -23,7 +23,11 @@ from quickster_hil.rotations import rotation_z
 @dataclass(frozen=True)
 class SwingConfig:
     height: float = 0.09  # m, apex above the touchdown height (IHMC default)
-    touchdown_speed: float = 0.3  # m/s, downward foot speed at nominal touchdown
+    # m/s, downward foot speed at nominal touchdown. 0.1 since 2026-12-24 (was 0.3): the landing
+    # foot's stop is part of the CoM height acceleration peak just after touchdown (real stack,
+    # estimator, 0.7 m/s, with the 20 / 8 HOLD: 0.31 g; at 0.3: 0.36 g with the 40 / 12 HOLD,
+    # 0.42 g with both at the old values); 0.05 landed late and hard (1.6 g).
+    touchdown_speed: float = 0.1
     # Fast walking: touchdown_speed rises linearly to fast_touchdown_speed between
     # fast_touchdown_speeds (|vx| commanded, m/s), fixed per swing at lift-off. At 1.5 m/s the
     # 0.25 s swing otherwise hovers a few cm over the floor past its nominal end (late touchdown,
@@ -38,6 +42,11 @@ class SwingConfig:
     release_distance: float = 0.06  # m
     early_contact_fraction: float = 0.5  # contact after this fraction of swing = touchdown
     max_extension: float = 0.25  # s, longest late extension before touchdown is forced
+    # Late touchdown: the foot keeps descending from touchdown_speed, speeding up at
+    # late_descent_accel to late_descent_speed (m/s, m/s²), so a slow nominal touchdown still
+    # reaches a dropped floor within max_extension (0.3 m/s: the descent before 2026-12-24).
+    late_descent_speed: float = 0.3
+    late_descent_accel: float = 4.0
     # Late touchdown (past the nominal duration, still no contact: a terrain drop): "track" lets
     # the target follow the step law again, x/y/yaw chasing it with a quintic re-planned every
     # tick over late_horizon; "hold" keeps the target frozen at freeze_fraction. Held, a 5 cm
@@ -56,6 +65,8 @@ class SwingConfig:
         check(0.0 < self.freeze_fraction <= 1.0, "swing.freeze_fraction", "must be in (0, 1]")
         check(self.release_distance > 0, "swing.release_distance", "must be > 0 (inf: never release)")
         check(0.0 <= self.early_contact_fraction < 1.0, "swing.early_contact_fraction", "must be in [0, 1)")
+        check(self.late_descent_speed >= 0 and self.late_descent_accel > 0, "swing.late_descent_*",
+              "late_descent_speed must be >= 0 and late_descent_accel > 0")
         check(self.late_target in ("track", "hold"), "swing.late_target", "must be 'track' or 'hold'")
         check(self.late_horizon > SwingTrajectory.MIN_HORIZON, "swing.late_horizon",
               f"must be > {SwingTrajectory.MIN_HORIZON} s")
@@ -167,8 +178,7 @@ class SwingTrajectory:
 
     def _height(self, t: float) -> tuple[float, float, float]:
         if t >= self.duration:  # late: keep descending until contact
-            z_td = self.target[2]
-            return z_td - self.touchdown_speed * (t - self.duration), -self.touchdown_speed, 0.0
+            return self._late_descent(t - self.duration)
         z, vz, az = (float(w) for w in evaluate(self._z, t - self._z_t0))
         if not self._z_descending and t >= 0.5 * self.duration:
             self._z_descending = True
@@ -178,6 +188,16 @@ class SwingTrajectory:
                 self._z = quintic(z, vz, az, self.target[2], -self.touchdown_speed, 0.0, horizon)
                 self._z_t0 = t
         return z, vz, az
+
+    def _late_descent(self, s: float) -> tuple[float, float, float]:
+        """(z, ż, z̈) s seconds past the nominal touchdown: ż = −min(v₀ + a s, v₁) from the
+        touchdown speed v₀ to v₁ = max(v₀, late_descent_speed), a = late_descent_accel."""
+        c, v0, a = self.config, self.touchdown_speed, self.config.late_descent_accel
+        v1 = max(v0, c.late_descent_speed)
+        s1 = (v1 - v0) / a  # s, end of the speed-up
+        if s < s1:
+            return self.target[2] - (v0 + 0.5 * a * s) * s, -(v0 + a * s), -a
+        return self.target[2] - 0.5 * (v0 + v1) * s1 - v1 * (s - s1), -v1, 0.0
 
     def _reference(self, xy_yaw, z_vz_az) -> FrameReference:
         (p, v, a), (z, vz, az) = xy_yaw, z_vz_az

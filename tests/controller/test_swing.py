@@ -89,17 +89,36 @@ def test_a_shifted_swing_is_the_same_curve_moved_by_d(t_shift):
 
 
 def test_a_late_touchdown_holds_the_target_instead_of_extrapolating_the_plan():
-    """Past the nominal touchdown the foot keeps descending at the touchdown speed, and x, y,
-    yaw stay on the target at rest (the last plan ends MIN_HORIZON before touchdown)."""
-    duration, target = 0.3, np.array([0.4, -0.2, 0.0])
-    swing = SwingTrajectory(SwingConfig(), np.zeros(3), 0.0, duration)
+    """Past the nominal touchdown the foot keeps descending, at least at the touchdown speed and
+    at the late descent speed by the end, and x, y, yaw stay on the target at rest (the last plan
+    ends MIN_HORIZON before touchdown)."""
+    config, duration, target = SwingConfig(), 0.3, np.array([0.4, -0.2, 0.0])
+    swing = SwingTrajectory(config, np.zeros(3), 0.0, duration)
     for k in range(int(0.5 / 0.001)):  # 0.2 s late
         ref = swing.update(k * 0.001, target, 0.1)
         if k * 0.001 > duration:
             np.testing.assert_allclose(ref.p[:2], target[:2], atol=1e-3)
             np.testing.assert_allclose(ref.v[:2], 0.0, atol=1e-6)
             assert np.arctan2(ref.R[1, 0], ref.R[0, 0]) == pytest.approx(0.1, abs=1e-3)
-            assert ref.v[2] == pytest.approx(-SwingConfig().touchdown_speed)
+            assert ref.v[2] <= -config.touchdown_speed + 1e-9
+    assert ref.v[2] == pytest.approx(-max(config.touchdown_speed, config.late_descent_speed))
+
+
+def test_a_slow_touchdown_speeds_up_its_late_descent_smoothly():
+    """Past the nominal touchdown ż goes from −v₀ (touchdown_speed) to −v₁ (late_descent_speed)
+    at late_descent_accel, and z is the integral of ż (no jump in z or ż at the nominal end)."""
+    config, duration, dt = SwingConfig(touchdown_speed=0.1, late_descent_speed=0.3, late_descent_accel=4.0), 0.3, 1e-3
+    swing = SwingTrajectory(config, np.zeros(3), 0.0, duration)
+    target = np.array([0.3, 0.1, 0.0])
+    refs = [swing.update(k * dt, target, 0.0) for k in range(int(0.6 / dt))]
+    z, vz = np.array([r.p[2] for r in refs]), np.array([r.v[2] for r in refs])
+    t = np.arange(len(refs)) * dt
+    late = t > duration
+    np.testing.assert_allclose(np.diff(z) / dt, 0.5 * (vz[1:] + vz[:-1]), atol=2e-3)  # z = ∫ż
+    assert vz[np.searchsorted(t, duration) - 1] == pytest.approx(-0.1, abs=0.01)
+    s = t[late] - duration
+    np.testing.assert_allclose(vz[late], -np.minimum(0.1 + 4.0 * s, 0.3), atol=1e-9)
+    assert z[-1] == pytest.approx(-(0.5 * (0.1 + 0.3) * 0.05 + 0.3 * (0.3 - 0.05)), abs=2e-3)
 
 
 @pytest.mark.parametrize("vx, expected", [(0.5, 0.3), (1.0, 0.3), (1.2, 0.4), (1.4, 0.5), (-1.6, 0.5)])
@@ -124,7 +143,8 @@ def test_a_late_touchdown_follows_a_moving_target_when_tracking(mode):
     expected = moved if mode == "track" else target
     np.testing.assert_allclose(settled.p[:2], expected[:2], atol=2e-3)
     np.testing.assert_allclose(refs[-1].p[:2], expected[:2], atol=5e-4)
-    assert refs[-1].v[2] == pytest.approx(-config.touchdown_speed)  # still descending to find the floor
+    # still descending to find the floor
+    assert refs[-1].v[2] == pytest.approx(-max(config.touchdown_speed, config.late_descent_speed))
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.05])
