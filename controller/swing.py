@@ -4,8 +4,8 @@ Horizontal position and yaw are quintics re-planned each tick from the trajector
 (p, v, a) to the latest target, so a target that moves late in swing bends the path without
 restarting it (DESIGN §5 pitfall). Height is a quintic to the apex (mid-swing), then to the
 touchdown height with a small downward touchdown speed; past the nominal duration the foot keeps
-descending at that speed until contact is detected (late touchdown, e.g. a terrain drop), and
-x/y/yaw follow the step law's live target again (SwingConfig.late_target).
+descending, speeding up to `late_descent_speed`, until contact is detected (late touchdown, e.g.
+a terrain drop), and x/y/yaw follow the step law's live target again (SwingConfig.late_target).
 """
 
 from __future__ import annotations
