@@ -107,7 +107,8 @@ def test_a_late_touchdown_holds_the_target_instead_of_extrapolating_the_plan():
 def test_a_slow_touchdown_speeds_up_its_late_descent_smoothly():
     """Past the nominal touchdown ż goes from −v₀ (touchdown_speed) to −v₁ (late_descent_speed)
     at late_descent_accel, and z is the integral of ż (no jump in z or ż at the nominal end)."""
-    config, duration, dt = SwingConfig(touchdown_speed=0.1, late_descent_speed=0.3, late_descent_accel=4.0), 0.3, 1e-3
+    config = SwingConfig(touchdown_speed=0.1, late_descent_speed=0.3, late_descent_accel=4.0)
+    duration, dt = 0.3, 1e-3
     swing = SwingTrajectory(config, np.zeros(3), 0.0, duration)
     target = np.array([0.3, 0.1, 0.0])
     refs = [swing.update(k * dt, target, 0.0) for k in range(int(0.6 / dt))]
