@@ -138,3 +138,20 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem):
     finally:
         if not (exclusive and nextitem is not None and _needs_machine(nextitem)):
             share.release()
+
+
+# What the integration runs measured (`record_property("measured", line)`), printed at the end of
+# the session so CI's log shows the achieved values of passing runs too, not only of failures.
+_measured: list[tuple[str, str]] = []
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.when == "call":
+        _measured.extend((report.nodeid, str(v)) for k, v in report.user_properties if k == "measured")
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    if _measured:
+        terminalreporter.section("measured by the integration runs")
+        for nodeid, line in sorted(_measured):
+            terminalreporter.write_line(f"{nodeid}: {line}")

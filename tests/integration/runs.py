@@ -49,4 +49,5 @@ def describe(r: Run) -> str:
     """A short line for assertion messages."""
     s = r.summary
     return (f"fell={s['fell']} at {s['fall_time_s']}, commanded={s['commanded']}, achieved={s['achieved']}, "
-            f"steps={s['steps']}, error={s.get('error')}, logs in {r.out / 'logs'}")
+            f"steps={s['steps']}, peak CoM z̈={s.get('max_com_height_accel_g')} g, error={s.get('error')}, "
+            f"logs in {r.out / 'logs'}")

@@ -21,10 +21,11 @@ CASES = [
 
 @pytest.mark.parametrize("source", SOURCES)
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_walks_at_the_commanded_velocity(tmp_path, case, source):
+def test_walks_at_the_commanded_velocity(tmp_path, record_property, case, source):
     name, args, key, expected, tolerance = case
     r = run(tmp_path, "walk", "--duration", "20", "--state-source", source, *args)
     s = r.summary
+    record_property("measured", describe(r))
     assert r.exit_code == 0 and not s["fell"], describe(r)
     assert s["achieved"][key] == pytest.approx(expected, abs=tolerance), describe(r)
     assert s["steps"] >= 20
@@ -36,18 +37,19 @@ def test_walks_at_the_commanded_velocity(tmp_path, case, source):
 
 
 @pytest.mark.parametrize("source", SOURCES)
-def test_survives_30_Ns_pushes_from_four_sides_while_walking(tmp_path, source):
+def test_survives_30_Ns_pushes_from_four_sides_while_walking(tmp_path, record_property, source):
     pushes = [f"{t},300,{d},0.1" for t, d in ((7.0, 0), (10.0, 180), (13.0, 90), (16.0, 270))]
     r = run(tmp_path, "walk", "--vx", "0.5", "--duration", "20", "--state-source", source,
             *[a for p in pushes for a in ("--push", p)])
     s = r.summary
+    record_property("measured", f"{describe(r)}, survived={[p['survived'] for p in s['pushes']]}")
     assert not s["fell"], describe(r)
     assert [p["survived"] for p in s["pushes"]] == [True] * 4, s["pushes"]
     assert s["achieved"]["vx"] == pytest.approx(0.5, abs=0.1)
 
 
 @pytest.mark.parametrize("source, drop", [("estimate", 0.05), ("truth", 0.10)])
-def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path, source, drop):
+def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path, record_property, source, drop):
     """The paper's blind drops at 0.7 m/s: the floor falls by `drop` under the robot at 9 s (on
     the estimate, late in a right stance: the left foot is about to land) and by as much again
     at 12 s, unannounced to controller and estimator. On the estimate, with the late swing held
@@ -65,5 +67,6 @@ def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path, source, drop):
     assert truth["terrain"][(t > 9.1) & (t < 11.9)] == pytest.approx(-drop)
     assert truth["terrain"][t > 12.1] == pytest.approx(-2 * drop)
     before, after = height[(t > 8.0) & (t < 9.0)].mean(), height[t > 14.0].mean()
+    record_property("measured", f"{describe(r)}, CoM above the floor {before:.3f} m before, {after:.3f} m after")
     assert after == pytest.approx(before, abs=0.04)  # walking on at its height, 2 drops lower
     assert s["achieved"]["vx"] == pytest.approx(0.7, abs=0.1), describe(r)
