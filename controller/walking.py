@@ -20,8 +20,10 @@ from controller.rolling_contact import RollingContactConfig, cop_in_world, nomin
 from controller.step_correction import StepCorrection, StepCorrectionConfig
 from controller.step_planner import AlipConfig, StepPlan, StepPlanner
 from controller.swing import SwingConfig, SwingTrajectory
+from controller.toe_off import ToeOff, ToeOffConfig
 from controller.wbc.kinematics import RigidBodyTerms, corner_offsets
 from controller.wbc.references import FrameReference, WbcReferences
+from controller.wbc.toe_off import ToeLines, sole_pitch
 from quickster_hil.config import check
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
@@ -36,6 +38,7 @@ class WalkingConfig:
     leg_length: LegLengthConfig = field(default_factory=LegLengthConfig)
     rolling_contact: RollingContactConfig = field(default_factory=RollingContactConfig)
     step_correction: StepCorrectionConfig = field(default_factory=StepCorrectionConfig)
+    toe_off: ToeOffConfig = field(default_factory=ToeOffConfig)
     touchdown_load: float = 0.3  # load fraction of a foot at touchdown, ramping to 1 over T_ds
     # Re-anchor the stance hold and the swing trajectory to where the state says the stance sole
     # is, every single-support tick (see Walker.follow_stance_foot): "estimate" (default) only on
@@ -110,10 +113,13 @@ class Walker:
         # lowest sole corner in a flat sole frame [m] (follow_floor_height)
         self.corner_z_min = {s: float(corner_offsets(robot, s)[:, 2].min()) for s in SIDES}
         self.swing: SwingTrajectory | None = None
+        self.toe_off = ToeOff(config.toe_off)
+        self.toe_lines = ToeLines(robot)
         self.status = WalkingStatus()
 
     def latch_feet(self, terms: RigidBodyTerms) -> dict[str, FrameReference]:
         """Hold both feet where they are (start of walking, or standing)."""
+        self.toe_off.sides.clear()
         for s in SIDES:
             f = terms.frame(self.robot.sole_frame[s])
             self.hold[s] = flat_pose(f.p_in_world, f.R_world_frame)
@@ -128,6 +134,7 @@ class Walker:
             self.correction.on_touchdown(t, terms.com, f.p_in_world, yaw_of(old.R), v_cmd, width)
         self.hold[stance] = flat_pose(f.p_in_world, f.R_world_frame)
         self.leg_length.touchdown(self.legs.kinematics(terms, stance).l, float(v_cmd[0]))
+        self.toe_off.leave(stance)
         self.swing = None
 
     def on_lift_off(self, terms: RigidBodyTerms, swing: str, swing_duration: float, vx: float = 0.0) -> None:
@@ -137,6 +144,7 @@ class Walker:
                                      swing_duration, float(vx))
         self.planner.set_speed(float(vx))
         self.hold.pop(swing, None)
+        self.toe_off.leave(swing)
 
     def references(self, terms: RigidBodyTerms, phase: GaitPhase, v_d: np.ndarray,
                    step_width: float, q_posture: np.ndarray, follow: str | None = None) -> WbcReferences:
@@ -161,8 +169,11 @@ class Walker:
         this (tools/estimate_vs_truth.py, seeds 1–3). On true state d is the foot's real roll
         and slip, a few mm, which the drift feedback should correct instead: the core calls this
         per WalkingConfig.follows_stance_foot (by default on the estimate only). Position only:
-        the held yaw stays latched."""
-        self._shift(stance, terms.frame(self.robot.sole_frame[stance]).p_in_world - self.hold[stance].p)
+        the held yaw stays latched. On its toes (controller.toe_off) the foot's fixed point is its
+        toe line, r_toe from the sole: d = (p_sole + R r_toe) − (p_hold + R_hold r_toe)."""
+        f, hold = terms.frame(self.robot.sole_frame[stance]), self.hold[stance]
+        r = self.toe_lines(stance)[0] if stance in self.toe_off.sides else np.zeros(3)
+        self._shift(stance, f.p_in_world + f.R_world_frame @ r - (hold.p + hold.R @ r))
 
     def follow_floor_height(self, terms: RigidBodyTerms, stance: str) -> None:
         """Shift the latched references vertically by d_z = min_k z_k − z_hold − min_k r_k,z: the
@@ -197,6 +208,10 @@ class Walker:
         swing_ref = self.swing.update(phase.t_swing, plan.touchdown_in_world, plan.touchdown_yaw)
         refs = self._common(_mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R)), q_posture)
         self._height(refs, terms, stance, phase, plan.alip_now[0])
+        self.toe_off.single_support(stance, time_left, float((hold.R.T @ (terms.com - hold.p))[0]),
+                                    self.leg_length.l_max - self.status.leg_length)
+        refs.toe_off = self._toe_off(terms, {stance})
+        refs.com_z_accel = self.toe_off.com_z_accel(stance, float(terms.v_com[2]))
         refs.load_fraction = {stance: 1.0, swing: 0.0}
         refs.stance_hold = {stance: hold, swing: None}
         refs.swing = {stance: None, swing: swing_ref}
@@ -220,6 +235,7 @@ class Walker:
         refs.load_fraction = {lead: min(1.0, self.config.touchdown_load + ramp), trail: max(0.0, 1.0 - ramp)}
         refs.stance_hold = {s: self.hold[s] for s in SIDES}
         refs.swing = {s: None for s in SIDES}
+        refs.toe_off = self._toe_off(terms, {trail})
         x_lead = (self.hold[lead].R.T @ (terms.com - self.hold[lead].p))[0]
         self._height(refs, terms, lead, phase, x_lead)
         cop_trail = self._cop(terms, self.hold[trail], self.hold[trail].p)
@@ -228,6 +244,15 @@ class Walker:
         refs.cop = {(trail, lead): net}
         self.status.pendulum_base, self.status.cop_desired = base, np.array([net[0], net[1], self.hold[lead].p[2]])
         return refs
+
+    def _toe_off(self, terms, sides: set[str]) -> dict[str, float | None]:
+        """θ̈_des of each of `sides` on its toes (controller.toe_off)."""
+        out = {}
+        for s in self.toe_off.sides & sides:
+            f = terms.frame(self.robot.sole_frame[s])
+            theta_dot = float(f.R_world_frame[:, 1] @ f.twist_in_world[3:])
+            out[s] = self.toe_off.pitch_accel(sole_pitch(f.R_world_frame), theta_dot)
+        return out
 
     def _common(self, yaw: float, q_posture) -> WbcReferences:
         R = rotation_z(yaw) @ _pitch(self.config.trunk_pitch)

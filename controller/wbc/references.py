@@ -48,3 +48,7 @@ class WbcReferences:
     # desired CoP (world xy) of the forces on a tuple of sides: ("left",) one foot, both = net CoP
     cop: dict[tuple[str, ...], np.ndarray | None] = field(default_factory=dict)
     q_posture: np.ndarray | None = None  # joint posture target [rad]
+    # loaded feet on their toes (controller.wbc.toe_off): side -> θ̈_des of the sole's pitch
+    # [rad/s²], None: pitch free
+    toe_off: dict[str, float | None] = field(default_factory=dict)
+    com_z_accel: float | None = None  # z̈_des of the CoM [m/s²] (on the toes: vertical damping)

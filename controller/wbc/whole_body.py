@@ -14,6 +14,7 @@ import numpy as np
 from controller.leg_length import LegGeometry
 from controller.wbc import constraints as K
 from controller.wbc import tasks as T
+from controller.wbc import toe_off
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.layout import Layout
 from controller.wbc.qp_types import Objective, QPProblem, Residual, assemble
@@ -36,6 +37,7 @@ class WbcWeights:
     # departure 12); at 0.05 with the lateral rolling CoP the lateral push phases all survive.
     angular_momentum: float = 0.05
     leg_length: float = 30.0
+    com_vertical: float = 30.0  # the CoM's vertical acceleration on the toes (refs.com_z_accel)
     cop: float = 0.1  # per (N m)² of CoP moment residual
     posture: float = 0.01  # legs/spine: only a null-space preference
     arm_posture: float = 5.0
@@ -123,6 +125,7 @@ class WholeBodyController:
                                                for s in c]) for c in CONTACT_SETS}
         self.corner_rows = {c: i[2::3] // 3 for c, i in self.force_index.items()}  # rows of `forces`
         self._built: tuple[tuple[str, ...], np.ndarray] | None = None  # (contacts, Jc) of the last build
+        self.toe = toe_off.ToeLines(robot)  # side -> (toe-line centre in the sole frame, heel mask)
 
     def corner_jacobians(self, terms: RigidBodyTerms, sides: tuple[str, ...] = SIDES
                          ) -> tuple[np.ndarray, np.ndarray]:
@@ -138,8 +141,12 @@ class WholeBodyController:
         p_corners, Jc = self.corner_jacobians(terms, contacts)
         self._built = (contacts, Jc)
         fz_max = np.array([refs.load_fraction[s] * c.fz_max_per_corner for s in contacts]).repeat(L.corners_per_foot)
+        for s in set(refs.toe_off) & set(contacts):  # on the toes: no normal force on the heel corners
+            k = L.corners_per_foot
+            fz_max[L.contacts.index(s) * k:][:k][self.toe(s)[1]] = 0.0
         equalities = [K.dynamics(L, terms.M, terms.h, Jc)]
-        equalities += [self.stance_rows(terms, refs, s, L) for s in contacts]
+        equalities += [(self.toe_rows if s in refs.toe_off else self.stance_rows)(terms, refs, s, L)
+                       for s in contacts]
         inequalities = [self.friction[contacts], K.torque_limits(L, terms.M, terms.h, Jc, self.tau_max)]
         bounds = [K.normal_force_bounds(L, fz_max),
                   K.joint_limits(L, terms.q[7:], terms.v[6:], self.q_min, self.q_max,
@@ -156,6 +163,14 @@ class WholeBodyController:
             a_des[:3] += g.stance_kp * (hold.p - foot.p_in_world)
             a_des[3:] += g.stance_kp * T.orientation_error(hold.R, foot.R_world_frame)
         return K.stance_foot(layout, foot.J, foot.Jdot_v, a_des)
+
+    def toe_rows(self, terms: RigidBodyTerms, refs: WbcReferences, side: str, layout: Layout):
+        """The six rows of a foot on its toes (controller.wbc.toe_off), held at its latched toe line."""
+        foot = terms.frame(self.robot.sole_frame[side])
+        g, r_toe, hold = self.config.gains, self.toe(side)[0], refs.stance_hold.get(side)
+        p_hold = None if hold is None else hold.p + hold.R @ r_toe
+        J, drift, a_des = toe_off.toe_rows(foot, r_toe, p_hold, g.stance_kp, g.stance_kd, refs.toe_off[side])
+        return K.stance_foot(layout, J, drift, a_des)
 
     def objectives(self, terms: RigidBodyTerms, refs: WbcReferences, L: Layout,
                    p_corners: np.ndarray) -> list[Objective | Residual]:
@@ -216,6 +231,9 @@ class WholeBodyController:
             a = T.pd_acceleration(refs.pelvis_height - f.p_in_world[2:3], -f.twist_in_world[2:3], 0.0,
                                   g.height_kp, g.height_kd)
             out.append(T.motion_task(L, f.J[2:3], f.Jdot_v[2:3], a, w.pelvis_height))
+        if refs.com_z_accel is not None:
+            out.append(T.motion_task(L, terms.Jcom[2:3], terms.com_drift[2:3], np.array([refs.com_z_accel]),
+                                     np.array([w.com_vertical])))
         k_des = -g.angular_momentum_kd * terms.hg[3:]
         out.append(T.motion_task(L, terms.Ag[3:], terms.dAg_v[3:], k_des, self.momentum_weights))
         for side, l_ddot in refs.leg_length_accel.items():

@@ -67,6 +67,6 @@ def test_walks_blind_over_two_terrain_drops_at_0_7(tmp_path, record_property, so
     assert truth["terrain"][(t > 9.1) & (t < 11.9)] == pytest.approx(-drop)
     assert truth["terrain"][t > 12.1] == pytest.approx(-2 * drop)
     before, after = height[(t > 8.0) & (t < 9.0)].mean(), height[t > 14.0].mean()
-    record_property("measured", f"{describe(r)}, CoM above the floor {before:.3f} m before, {after:.3f} m after")
+    record_property("measured", f"{describe(r)}, CoM above the floor {before:.3f} m before, {after:.3f} after")
     assert after == pytest.approx(before, abs=0.04)  # walking on at its height, 2 drops lower
     assert s["achieved"]["vx"] == pytest.approx(0.7, abs=0.1), describe(r)
