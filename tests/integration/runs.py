@@ -46,8 +46,20 @@ def run(tmp_path: Path, scenario: str, *args: str, recorder: bool = False) -> Ru
 
 
 def describe(r: Run) -> str:
-    """A short line for assertion messages."""
+    """A short line for assertion messages (floats to 3 decimals)."""
     s = r.summary
-    return (f"fell={s['fell']} at {s['fall_time_s']}, commanded={s['commanded']}, achieved={s['achieved']}, "
-            f"steps={s['steps']}, peak CoM z̈={s.get('max_com_height_accel_g')} g, error={s.get('error')}, "
+    return (f"fell={s['fell']} at {_short(s['fall_time_s'])}, commanded={_short(s['commanded'])}, "
+            f"achieved={_short(s['achieved'])}, steps={s['steps']}, "
+            f"peak CoM z̈={_short(s.get('max_com_height_accel_g'))} g, error={s.get('error')}, "
             f"logs in {r.out / 'logs'}")
+
+
+def _short(value):
+    """value with every float rounded to 3 decimals (dicts and lists too)."""
+    if isinstance(value, float):
+        return round(value, 3)
+    if isinstance(value, dict):
+        return {k: _short(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_short(v) for v in value]
+    return value
