@@ -172,7 +172,10 @@ class Walker:
         the held yaw stays latched. On its toes (controller.toe_off) the foot's fixed point is its
         toe line, r_toe from the sole: d = (p_sole + R r_toe) − (p_hold + R_hold r_toe)."""
         f, hold = terms.frame(self.robot.sole_frame[stance]), self.hold[stance]
-        r = self.toe_lines(stance)[0] if stance in self.toe_off.sides else np.zeros(3)
+        if stance not in self.toe_off.sides:
+            self._shift(stance, f.p_in_world - hold.p)
+            return
+        r = self.toe_lines(stance)[0]
         self._shift(stance, f.p_in_world + f.R_world_frame @ r - (hold.p + hold.R @ r))
 
     def follow_floor_height(self, terms: RigidBodyTerms, stance: str) -> None:
@@ -208,10 +211,11 @@ class Walker:
         swing_ref = self.swing.update(phase.t_swing, plan.touchdown_in_world, plan.touchdown_yaw)
         refs = self._common(_mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R)), q_posture)
         self._height(refs, terms, stance, phase, plan.alip_now[0])
-        self.toe_off.single_support(stance, time_left, float((hold.R.T @ (terms.com - hold.p))[0]),
-                                    self.leg_length.l_max - self.status.leg_length)
-        refs.toe_off = self._toe_off(terms, {stance})
-        refs.com_z_accel = self.toe_off.com_z_accel(stance, float(terms.v_com[2]))
+        if self.config.toe_off.enabled:  # nothing to do in the control loop when it is off
+            self.toe_off.single_support(stance, time_left, float((hold.R.T @ (terms.com - hold.p))[0]),
+                                        self.leg_length.l_max - self.status.leg_length)
+            refs.toe_off = self._toe_off(terms, {stance})
+            refs.com_z_accel = self.toe_off.com_z_accel(stance, float(terms.v_com[2]))
         refs.load_fraction = {stance: 1.0, swing: 0.0}
         refs.stance_hold = {stance: hold, swing: None}
         refs.swing = {stance: None, swing: swing_ref}
@@ -235,7 +239,8 @@ class Walker:
         refs.load_fraction = {lead: min(1.0, self.config.touchdown_load + ramp), trail: max(0.0, 1.0 - ramp)}
         refs.stance_hold = {s: self.hold[s] for s in SIDES}
         refs.swing = {s: None for s in SIDES}
-        refs.toe_off = self._toe_off(terms, {trail})
+        if self.toe_off.sides:
+            refs.toe_off = self._toe_off(terms, {trail})
         x_lead = (self.hold[lead].R.T @ (terms.com - self.hold[lead].p))[0]
         self._height(refs, terms, lead, phase, x_lead)
         cop_trail = self._cop(terms, self.hold[trail], self.hold[trail].p)

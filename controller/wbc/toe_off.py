@@ -19,6 +19,7 @@ import numpy as np
 
 from controller.wbc.kinematics import FrameMotion, corner_offsets
 from quickster_hil.model import RobotModel
+from quickster_hil.rotations import skew
 
 
 def toe_line(corner_offsets_in_sole: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -55,7 +56,7 @@ def toe_rows(foot: FrameMotion, r_toe_in_sole: np.ndarray, p_toe_hold: np.ndarra
     J_v, J_w = foot.J[:3], foot.J[3:]
     axes = R[:, [0, 2]].T  # the sole's x and z axes, in world
     J = np.zeros((6, foot.J.shape[1]))
-    J[:3] = J_v - _skew(r) @ J_w
+    J[:3] = J_v - skew(r) @ J_w
     J[3:5] = axes @ J_w
     drift = np.zeros(6)
     drift[:3] = foot.Jdot_v[:3] + np.cross(foot.Jdot_v[3:], r) + np.cross(omega, np.cross(omega, r))
@@ -75,7 +76,3 @@ def toe_rows(foot: FrameMotion, r_toe_in_sole: np.ndarray, p_toe_hold: np.ndarra
 def sole_pitch(R_world_sole: np.ndarray) -> float:
     """θ = atan2(−R₂₀, √(R₀₀² + R₁₀²)) [rad] of R = R_z(ψ) R_y(θ) R_x(φ): > 0 with the heel up."""
     return float(np.arctan2(-R_world_sole[2, 0], np.hypot(R_world_sole[0, 0], R_world_sole[1, 0])))
-
-
-def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
