@@ -54,7 +54,9 @@ class LegLengthConfig:
     # l̈_cl, m/s² (applied as −l̈_cl). The paper's collapse offsets the rise of toe-off; with flat
     # stance feet it only adds CoM fall speed at touchdown (a collision loss), so it is small here.
     collapse_accel: float = 0.3
-    straighten_distance: float = 0.0  # m, CoM behind the stance foot at which straightening starts (0: mid-stance)
+    # m, the CoM this far from the stance foot, approaching it along its direction of travel
+    # (com_along_travel), starts straightening (0: at the closest approach, mid-stance)
+    straighten_distance: float = 0.0
     kp: float = 200.0  # 1/s², length hold (l_max, collapse speed limit; HOLD when walking fast)
     kd: float = 30.0  # 1/s
     # HOLD after touchdown, slow walking (below fast_l_max_speeds; from there to its upper end
@@ -190,6 +192,16 @@ def knee_chain(robot: RobotModel, knee: str, frames: tuple[int, int], tolerance:
     return chain
 
 
+def com_along_travel(p_com: np.ndarray, v_com: np.ndarray, p_foot: np.ndarray, v_min: float = 0.05) -> float:
+    """s = (c − p)·ċ / max(‖ċ‖, v_min) [m], horizontal (x, y in world): the CoM relative to
+    the stance foot along the CoM's own direction of travel. s < 0 while the CoM approaches the
+    foot, 0 at its closest approach, whichever way the robot walks (forward, backward, sideways),
+    so "the CoM within a defined distance of the stance foot" (paper §Height Control) is
+    s ≥ −straighten_distance."""
+    d, v = p_com[:2] - p_foot[:2], v_com[:2]
+    return float(d @ v) / max(math.hypot(v[0], v[1]), v_min)
+
+
 def _distance(robot: RobotModel, q: np.ndarray, frame_a: int, frame_b: int) -> float:
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
@@ -227,8 +239,8 @@ class LegLengthController:
                l: float, l_dot: float) -> float:
         """Advance the phase and return l̈_des [m/s²].
 
-        x_com_to_foot: CoM minus stance foot along the walking direction [m] (negative while
-        the CoM is behind the foot).
+        x_com_to_foot: CoM minus stance foot along the CoM's direction of travel [m]
+        (com_along_travel: negative while the CoM approaches the foot).
         """
         c = self.config
         if self.phase is not Phase.COLLAPSE and t_stance >= self.beta * T_stance:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.gait import OTHER, GaitConfig, GaitPhase
-from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController
+from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController, com_along_travel
 from controller.rolling_contact import RollingContactConfig, cop_in_world, nominal_cop_in_sole
 from controller.step_correction import StepCorrection, StepCorrectionConfig
 from controller.step_planner import AlipConfig, StepPlan, StepPlanner
@@ -210,7 +210,7 @@ class Walker:
             self.swing.speed_up(phase.t_swing)
         swing_ref = self.swing.update(phase.t_swing, plan.touchdown_in_world, plan.touchdown_yaw)
         refs = self._common(_mean_yaw(yaw_of(hold.R), yaw_of(swing_ref.R)), q_posture)
-        self._height(refs, terms, stance, phase, plan.alip_now[0])
+        self._height(refs, terms, stance, phase, com_along_travel(terms.com, terms.v_com, hold.p))
         if self.config.toe_off.enabled:  # nothing to do in the control loop when it is off
             self.toe_off.single_support(stance, time_left, float((hold.R.T @ (terms.com - hold.p))[0]),
                                         self.leg_length.l_max - self.status.leg_length)
@@ -241,8 +241,7 @@ class Walker:
         refs.swing = {s: None for s in SIDES}
         if self.toe_off.sides:
             refs.toe_off = self._toe_off(terms, {trail})
-        x_lead = (self.hold[lead].R.T @ (terms.com - self.hold[lead].p))[0]
-        self._height(refs, terms, lead, phase, x_lead)
+        self._height(refs, terms, lead, phase, com_along_travel(terms.com, terms.v_com, self.hold[lead].p))
         cop_trail = self._cop(terms, self.hold[trail], self.hold[trail].p)
         cop_lead = self._cop(terms, self.hold[lead], self.hold[lead].p)
         net = (1 - ramp) * cop_trail + ramp * cop_lead  # the pendulum base glides trail → lead

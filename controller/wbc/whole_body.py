@@ -32,10 +32,11 @@ class WbcWeights:
     chest_orientation: float = 10.0
     com: tuple[float, float, float] = (30.0, 30.0, 30.0)
     pelvis_height: float = 30.0
-    # Centroidal angular-momentum damping (k̇_des = −K k). 0.05 since 2026-12-24 (was 0.2): at 0.2
-    # it outweighed the stance leg-length task and the stance knee stayed bent (docs/notation.md
-    # departure 12); at 0.05 with the lateral rolling CoP the lateral push phases all survive.
-    angular_momentum: float = 0.05
+    # Centroidal angular-momentum damping (k̇_des = −K k; 0: no task). 0 since 2026-12-25 (0.2, then
+    # 0.05 from 2026-12-24): walking, its residual is ~80 N m (the swing leg's momentum), and even at
+    # 0.05 it outweighed the stance leg-length task, which got −0.9 m/s² for +1 (docs/notation.md
+    # departure 12); at 0 the leg tracks within ~0.1 m/s² and the CoM z̈ peak falls by a third.
+    angular_momentum: float = 0.0
     leg_length: float = 30.0
     com_vertical: float = 30.0  # the CoM's vertical acceleration on the toes (refs.com_z_accel)
     cop: float = 0.1  # per (N m)² of CoP moment residual
@@ -234,8 +235,9 @@ class WholeBodyController:
         if refs.com_z_accel is not None:
             out.append(T.motion_task(L, terms.Jcom[2:3], terms.com_drift[2:3], np.array([refs.com_z_accel]),
                                      np.array([w.com_vertical])))
-        k_des = -g.angular_momentum_kd * terms.hg[3:]
-        out.append(T.motion_task(L, terms.Ag[3:], terms.dAg_v[3:], k_des, self.momentum_weights))
+        if w.angular_momentum > 0.0:
+            k_des = -g.angular_momentum_kd * terms.hg[3:]
+            out.append(T.motion_task(L, terms.Ag[3:], terms.dAg_v[3:], k_des, self.momentum_weights))
         for side, l_ddot in refs.leg_length_accel.items():
             if l_ddot is not None:
                 J_l, Jdot_v_l = self.leg_length_row(terms, side)

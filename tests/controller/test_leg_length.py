@@ -4,7 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController, Phase, knee_chain
+from controller.leg_length import (LegGeometry, LegLengthConfig, LegLengthController, Phase, com_along_travel,
+                                   knee_chain)
 from controller.wbc.kinematics import RigidBodyTerms
 from quickster_hil.model import load_model, neutral_standing
 
@@ -42,6 +43,25 @@ def test_hold_then_straighten_then_collapse(robot):
     assert rows[first[Phase.COLLAPSE]][0] == pytest.approx(cfg.beta * T_STANCE, abs=0.002)
     hold = [r for r in rows if r[1] is Phase.HOLD]
     assert max(abs(r[3] - 0.78) for r in hold) < 1e-9  # HOLD keeps l₀
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 180.0, 90.0, -90.0, 30.0])
+def test_com_along_travel_is_negative_while_approaching_whatever_the_direction(heading_deg):
+    """Along a straight CoM path at 0.5 m/s in any direction past a foot 0.1 m to its side,
+    s = (c − p)·ċ/‖ċ‖ runs from −0.2 m (0.4 s before the closest approach) through 0 to +0.2 m."""
+    u = np.array([np.cos(np.radians(heading_deg)), np.sin(np.radians(heading_deg)), 0.0])
+    side = np.array([-u[1], u[0], 0.0])
+    p_foot = np.array([1.0, 2.0, 0.0])
+    for t, expected in ((-0.4, -0.2), (0.0, 0.0), (0.4, 0.2)):
+        p_com = p_foot + 0.1 * side + 0.5 * t * u + np.array([0.0, 0.0, 0.9])
+        v_com = 0.5 * u + np.array([0.0, 0.0, 0.3])  # vertical velocity plays no part
+        assert com_along_travel(p_com, v_com, p_foot) == pytest.approx(expected, abs=1e-12)
+
+
+def test_com_along_travel_below_v_min_scales_by_v_min():
+    """Nearly standing (‖ċ‖ < v_min) the sign still says approach or not, scaled by 1/v_min."""
+    s = com_along_travel(np.array([0.1, 0.0, 0.9]), np.array([-0.01, 0.0, 0.0]), np.zeros(3), v_min=0.05)
+    assert s == pytest.approx(0.1 * -0.01 / 0.05)
 
 
 @pytest.mark.parametrize("l0", [0.70, 0.80])

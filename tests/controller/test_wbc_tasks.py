@@ -21,7 +21,7 @@ from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.qp_types import Equality, assemble, sum_costs
 from controller.wbc.references import ComReference, FrameReference
 from controller.wbc.solver import SolverSettings, WarmStartedQP
-from controller.wbc.whole_body import WholeBodyController
+from controller.wbc.whole_body import WbcConfig, WbcWeights, WholeBodyController
 from quickster_hil.model import load_model
 from scenarios import scenario
 
@@ -168,7 +168,7 @@ def test_each_motion_task_is_zero_at_its_target_and_reproduced_by_the_qp(robot, 
     """At the target a_des = r + J̇v is the feed-forward (feedback terms vanish); a QP of that
     task and a tiny regularisation then gives J q̈ + J̇v = a_des (the task has full row rank)."""
     _, _, terms = state
-    wbc = WholeBodyController(robot)
+    wbc = WholeBodyController(robot, WbcConfig(weights=WbcWeights(angular_momentum=0.05)))  # every task on
     L = wbc.layout
     for name, task, drift, a_expected in motion_tasks(wbc, terms, side):
         assert task.at == L.qdd, name
@@ -176,6 +176,15 @@ def test_each_motion_task_is_zero_at_its_target_and_reproduced_by_the_qp(robot, 
         H, g = sum_costs(L.n, [task, T.regularization(L, 1e-9, 1e-9)])
         qdd = np.linalg.solve(H, -g)[L.qdd]
         np.testing.assert_allclose(task.J @ qdd + drift, a_expected, rtol=1e-6, atol=1e-6, err_msg=name)
+
+
+def test_a_zero_momentum_weight_leaves_the_momentum_task_out(robot, state):
+    """The default weight 0 builds no angular-momentum row; a positive weight builds its 3 rows."""
+    _, _, terms = state
+    for weight, rows in ((0.0, [3, 1, 1]), (0.05, [3, 1, 3, 1])):  # CoM, height, (momentum,) leg
+        wbc = WholeBodyController(robot, WbcConfig(weights=WbcWeights(angular_momentum=weight)))
+        _, refs = targets_at_current_state(wbc, terms, "left")
+        assert [len(o.r) for o in wbc.balance_objectives(terms, refs)] == rows, weight
 
 
 def test_posture_task_is_zero_at_its_target_and_reproduced_by_the_qp(robot, state):
