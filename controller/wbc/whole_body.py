@@ -41,6 +41,11 @@ class WbcWeights:
     com_vertical: float = 30.0  # the CoM's vertical acceleration on the toes (refs.com_z_accel)
     cop: float = 0.1  # per (N m)² of CoP moment residual
     posture: float = 0.01  # legs/spine: only a null-space preference
+    # A swinging leg's joints: its 6-D swing task fixes all six. 0 since 2026-12-25 (was `posture`):
+    # lifting the foot asks ~140 rad/s² of the swing knee, and the posture damping on it, even at
+    # 0.01, had the QP lift the pelvis (lengthen the stance leg, +1.3 m/s² over l̈_des in HOLD) to
+    # save swing-knee acceleration (docs/notation.md departure 12).
+    swing_leg_posture: float = 0.0
     arm_posture: float = 5.0
     qdd_regularization: float = 1e-4
     force_regularization: float = 1e-5
@@ -105,6 +110,7 @@ class WholeBodyController:
         arms = [n for s in robot.files.config.arms for n in robot.files.config.arms[s].joints]
         self.posture_weights = np.full(robot.num_joints, w.posture)
         self.posture_weights[[robot.joint_v_index(n) - 6 for n in arms]] = w.arm_posture
+        self.leg_joints = {s: [robot.joint_v_index(n) - 6 for n in robot.files.config.legs[s].joints] for s in SIDES}
         self.swing_weights = np.repeat([w.swing_foot_linear, w.swing_foot_angular], 3)
         self.com_weights = np.array(w.com, dtype=float)
         self.orientation_weights = (np.full(3, w.pelvis_orientation), np.full(3, w.chest_orientation))
@@ -250,12 +256,19 @@ class WholeBodyController:
         return lk.J[None, :], np.array([lk.Jdot_v])
 
     def posture_objectives(self, terms, refs) -> list[Objective]:
-        """Joint posture: q̈_des = K_p (q_des − q) − K_d q̇, arms weighted above legs and spine."""
+        """Joint posture: q̈_des = K_p (q_des − q) − K_d q̇, arms weighted above legs and spine,
+        a swinging leg's joints at `swing_leg_posture`."""
         if refs.q_posture is None:
             return []
         g = self.config.gains
         qdd = T.pd_acceleration(refs.q_posture - terms.q[7:], -terms.v[6:], 0.0, g.posture_kp, g.posture_kd)
-        return [T.joint_acceleration_task(self.joints, qdd, self.posture_weights)]
+        weights = self.posture_weights
+        swinging = [s for s, ref in refs.swing.items() if ref is not None]
+        if swinging and self.config.weights.swing_leg_posture != self.config.weights.posture:
+            weights = weights.copy()
+            for s in swinging:
+                weights[self.leg_joints[s]] = self.config.weights.swing_leg_posture
+        return [T.joint_acceleration_task(self.joints, qdd, weights)]
 
     def solve(self, terms: RigidBodyTerms, problem: QPProblem) -> WbcOutput:
         """Solve the last built problem (raises QPFailed) and recover the joint torques from the

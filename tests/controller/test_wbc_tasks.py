@@ -187,6 +187,23 @@ def test_a_zero_momentum_weight_leaves_the_momentum_task_out(robot, state):
         assert [len(o.r) for o in wbc.balance_objectives(terms, refs)] == rows, weight
 
 
+def test_a_swinging_legs_joints_get_the_swing_leg_posture_weight(robot, state):
+    """With the right foot swinging, its six leg joints are weighted `swing_leg_posture` (0 by
+    default), the left leg's `posture`; in double support both legs get `posture`."""
+    _, _, terms = state
+    wbc = WholeBodyController(robot)
+    w = wbc.config.weights
+    swing, refs = targets_at_current_state(wbc, terms, "right")
+    refs.swing = {"left": None, "right": swing}
+    right, left = (wbc.leg_joints[s] for s in ("right", "left"))
+    (task,) = wbc.posture_objectives(terms, refs)
+    assert len(right) == 6 and np.all(task.H[right] == w.swing_leg_posture) and w.swing_leg_posture == 0.0
+    assert np.all(task.H[left] == w.posture)
+    refs.swing = {"left": None, "right": None}
+    (task,) = wbc.posture_objectives(terms, refs)
+    assert np.all(task.H[right] == w.posture) and np.all(task.H[left] == w.posture)
+
+
 def test_posture_task_is_zero_at_its_target_and_reproduced_by_the_qp(robot, state):
     """q_des = q: q̈_des = −K_d q̇ on every joint, the base left free."""
     _, _, terms = state
