@@ -2,8 +2,8 @@
 
 The leg length l is the distance from the hip-pitch to the ankle-pitch joint centre. On
 touchdown the stance leg HOLDs its length l₀; once the CoM is within `straighten_distance`
-of the stance foot it STRAIGHTENs at constant acceleration l̈_str toward l_max; after the
-fraction β of stance time it COLLAPSEs at constant acceleration −l̈_cl. The output l̈_des is
+of the stance foot it STRAIGHTENs at constant acceleration l̈_str toward l_max (aimed, and
+re-aimed every tick, to arrive a lead δ after the stance's nominal end); after the fraction β of stance time it COLLAPSEs at constant acceleration −l̈_cl. The output l̈_des is
 realised in the QP by the leg-length row J_l q̈ + J̇_l v = l̈_des. When the hip-pitch centre
 is fixed on the knee's parent body and the ankle-pitch centre on its child (this robot; checked
 on the model at start-up), l depends on the knee angle θ alone, l² = P + B sin θ + C cos θ, and
@@ -44,12 +44,20 @@ class LegLengthConfig:
     # walks with 0.92 in all, with 0.90 or 0.94 it falls; 1.5 m/s falls with any.
     fast_l_max_fraction: float = 0.92
     fast_l_max_speeds: tuple[float, float] = (1.0, 1.3)
-    # l̈_str, m/s²: constant within a stance, as in the paper. With reach_l_max it is chosen when
-    # STRAIGHTEN starts as max(straighten_accel, 2 (l_max − l)/τ²), τ the time left before
-    # COLLAPSE, capped at max_straighten_accel: the leg then reaches l_max every step, so a
-    # low touchdown cannot ratchet the walking height down step after step.
+    # l̈_str, m/s². With reach_l_max (default) STRAIGHTEN aims, every tick, the one constant
+    # acceleration that brings the leg to l_max a lead δ = straighten_lead_s after the stance's
+    # nominal end βT: l̈_str = 2 (l_max − l − l̇ τ)/τ², τ = βT − t + δ (capped at
+    # ±max_straighten_accel). Along an exactly tracked arc this value does not change (it *is*
+    # a constant acceleration), and the leg then reaches l_max every step, so a low touchdown
+    # cannot ratchet the walking height down; the re-aim is the feedback. δ > 0: the leg is still
+    # lengthening at touchdown, with no stop at l_max just before it (the arrive-at-rest braking
+    # of the paper's law was −0.13 g of CoM z̈ over the last 60 ms of every step). In-process,
+    # truth, 0.7 m/s, peak CoM z̈ by δ: −0.02 s 0.48 g, 0 0.36, 0.03 0.18, 0.045 0.15, 0.06 0.17,
+    # 0.08 0.18, 0.1 0.20, 0.15 0.34 g (the braking law: 0.22 g); docs/notation.md departure 17.
+    # Without reach_l_max: the paper's fixed straighten_accel, braking to arrive at l_max at rest.
     straighten_accel: float = 1.0
     reach_l_max: bool = True
+    straighten_lead_s: float = 0.05
     max_straighten_accel: float = 1.5
     # l̈_cl, m/s² (applied as −l̈_cl). The paper's collapse offsets the rise of toe-off; with flat
     # stance feet it only adds CoM fall speed at touchdown (a collision loss), so it is small here.
@@ -86,8 +94,9 @@ class LegLengthConfig:
               "beta and fast_beta must be in (0, 1]")
         check(min(self.kp, self.kd, self.touchdown_kp, self.touchdown_kd) > 0, "leg_length.kp",
               "the hold gains must be > 0")
-        check(self.straighten_accel > 0 and self.collapse_accel >= 0, "leg_length.*_accel",
-              "must be positive")
+        check(self.straighten_accel > 0 and self.collapse_accel >= 0 and self.max_straighten_accel > 0,
+              "leg_length.*_accel", "must be positive")
+        check(self.straighten_lead_s >= 0, "leg_length.straighten_lead_s", "must be >= 0 s")
 
 
 @dataclass
@@ -216,7 +225,7 @@ class LegLengthController:
         self.l_max = config.l_max_fraction * full_length
         self.phase = Phase.HOLD
         self.l0 = self.l_max
-        self.l_ddot_str = config.straighten_accel
+        self.l_ddot_str = 0.0  # the last STRAIGHTEN acceleration [m/s²]
         self.kp, self.kd, self.beta = config.touchdown_kp, config.touchdown_kd, config.beta  # HOLD's
 
     def l_max_for(self, vx: float) -> float:
@@ -247,27 +256,36 @@ class LegLengthController:
             self.phase = Phase.COLLAPSE
         elif self.phase is Phase.HOLD and x_com_to_foot >= -c.straighten_distance:
             self.phase = Phase.STRAIGHTEN
-            self.l_ddot_str = self.straighten_accel_for(l, max(self.beta * T_stance - t_stance, 0.05))
         if self.phase is Phase.HOLD:
             return self.kp * (self.l0 - l) - self.kd * l_dot
         if self.phase is Phase.STRAIGHTEN:
-            return self.straighten_accel(l, l_dot)
+            tau = self.beta * T_stance - t_stance + c.straighten_lead_s
+            return self.straighten_accel(l, l_dot, tau) if c.reach_l_max else self.constant_straighten(l, l_dot)
         return -c.collapse_accel if l_dot > -c.max_speed else -c.kd * (l_dot + c.max_speed)
 
-    def straighten_accel_for(self, l: float, tau: float) -> float:
-        """The constant l̈_str of this stance [m/s²] (see LegLengthConfig)."""
+    def straighten_accel(self, l: float, l_dot: float, tau: float) -> float:
+        """l̈_str = 2 (l_max − l − l̇ τ)/τ² [m/s²]: the constant acceleration reaching l_max in τ
+        seconds (τ ≥ 20 ms), capped at ±max_straighten_accel and at the speed limit l̇ ≤ max_speed;
+        at l_max, hold it."""
         c = self.config
-        if not c.reach_l_max:
-            return c.straighten_accel
-        return float(np.clip(2.0 * (self.l_max - l) / (tau * tau), c.straighten_accel, c.max_straighten_accel))
+        gap = self.l_max - l
+        if gap <= 1e-3:
+            return c.kp * gap - c.kd * l_dot
+        tau = max(tau, 0.02)
+        self.l_ddot_str = float(np.clip(2.0 * (gap - l_dot * tau) / (tau * tau),
+                                        -c.max_straighten_accel, c.max_straighten_accel))
+        if l_dot >= c.max_speed and self.l_ddot_str > 0:
+            return -c.kd * (l_dot - c.max_speed)
+        return self.l_ddot_str
 
-    def straighten_accel(self, l: float, l_dot: float) -> float:
-        """+l̈_str toward l_max, braking so the leg arrives at l_max at rest, then hold l_max."""
+    def constant_straighten(self, l: float, l_dot: float) -> float:
+        """The paper's law: +l̈_str = straighten_accel toward l_max, braking so the leg arrives
+        at l_max at rest (braking l̇²/(2 gap)), then hold l_max [m/s²]."""
         c = self.config
         gap = self.l_max - l
         if gap <= 1e-3:
             return c.kp * gap - c.kd * l_dot
         braking = l_dot * l_dot / (2.0 * gap)
-        if l_dot > 0 and braking >= self.l_ddot_str:
+        if l_dot > 0 and braking >= c.straighten_accel:
             return -braking
-        return self.l_ddot_str if l_dot < c.max_speed else -c.kd * (l_dot - c.max_speed)
+        return c.straighten_accel if l_dot < c.max_speed else -c.kd * (l_dot - c.max_speed)

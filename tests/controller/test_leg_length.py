@@ -64,24 +64,63 @@ def test_com_along_travel_below_v_min_scales_by_v_min():
     assert s == pytest.approx(0.1 * -0.01 / 0.05)
 
 
-@pytest.mark.parametrize("l0", [0.70, 0.80])
+@pytest.mark.parametrize("l0", [0.76, 0.80])
 def test_constant_accelerations(robot, l0):
-    """l̈_str is constant within the stance; with reach_l_max it is chosen at STRAIGHTEN entry
-    as max(l̈_min, 2 (l_max − l)/τ²) (capped), τ the time left before COLLAPSE."""
-    cfg = LegLengthConfig(beta=0.8)
+    """Tracked exactly, the re-aimed l̈_str = 2 (l_max − l − l̇ τ)/τ² stays at the one constant
+    value of its first tick (here 2 (l_max − l₀)/(βT + δ)², under the cap), and COLLAPSE is −l̈_cl."""
+    cfg = LegLengthConfig(beta=0.8, max_straighten_accel=10.0)
     ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
     rows = simulate(ctl, lambda t: 0.0, l0=l0)  # straighten from the start
-    tau = cfg.beta * T_STANCE
-    expected = np.clip(2 * (ctl.l_max - l0) / tau ** 2, cfg.straighten_accel, cfg.max_straighten_accel)
-    straight = [r[2] for r in rows if r[1] is Phase.STRAIGHTEN][:100]
-    np.testing.assert_allclose(straight, expected)
+    tau = cfg.beta * T_STANCE + cfg.straighten_lead_s
+    expected = 2 * (ctl.l_max - l0) / tau ** 2
+    straight = [r[2] for r in rows if r[1] is Phase.STRAIGHTEN]
+    assert len(straight) > 400
+    np.testing.assert_allclose(straight, expected, rtol=1e-6)
     collapse = [r[2] for r in rows if r[1] is Phase.COLLAPSE][:30]
     np.testing.assert_allclose(collapse, -cfg.collapse_accel)
 
 
-def test_straightening_stops_at_l_max(robot):
-    ctl = LegLengthController(LegLengthConfig(beta=1.0), LegGeometry(robot).full_length)
+def test_straightening_arrives_at_l_max_the_lead_after_the_stance_end(robot):
+    """With β = 1 the leg is still lengthening at the end of stance, δ short of l_max:
+    l_max − l(T) = l̇(T) δ + l̈_str δ²/2 (the rest of its constant-acceleration arc)."""
+    cfg = LegLengthConfig(beta=1.0)
+    ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
+    rows = simulate(ctl, lambda t: 0.0, l0=0.80)
+    (t1, _, a1, l1), (t2, _, a2, l2) = rows[-2], rows[-1]
+    l_dot, delta = (l2 - l1) / (t2 - t1), cfg.straighten_lead_s + (T_STANCE - t2)
+    assert max(r[3] for r in rows) < ctl.l_max
+    assert l_dot > 0.05 and a2 == pytest.approx(a1)
+    assert ctl.l_max - l2 == pytest.approx(l_dot * delta + 0.5 * a2 * delta ** 2, abs=1e-5)
+
+
+def test_straightening_is_capped_and_reaims_after_a_disturbance(robot):
+    """A leg far from l_max with little time is capped at +max_straighten_accel; a leg already
+    rising too fast for the time left is decelerated (negative l̈_str) rather than stopped hard."""
+    cfg = LegLengthConfig(beta=1.0)
+    ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
+    ctl.touchdown(0.70)
+    assert ctl.update(0.40, T_STANCE, 0.0, 0.70, 0.0) == pytest.approx(cfg.max_straighten_accel)
+    tau = T_STANCE - 0.30 + cfg.straighten_lead_s
+    l, l_dot = ctl.l_max - 0.02, 0.25
+    assert ctl.update(0.30, T_STANCE, 0.0, l, l_dot) == pytest.approx(2 * (0.02 - l_dot * tau) / tau ** 2)
+
+
+def test_straightening_keeps_to_the_speed_limit(robot):
+    """From 0.70 m the arc to l_max would pass 0.4 m/s; l̇ stays at max_speed instead."""
+    cfg = LegLengthConfig(beta=0.8)
+    ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
+    rows = simulate(ctl, lambda t: 0.0, l0=0.70)
+    l = np.array([r[3] for r in rows if r[1] is Phase.STRAIGHTEN])
+    l_dot = np.diff(l) / 0.001
+    assert l_dot.max() == pytest.approx(cfg.max_speed, abs=0.02)
+
+
+def test_paper_constant_law_stops_at_l_max(robot):
+    """reach_l_max = false: the paper's fixed l̈_str, braking to arrive at l_max at rest."""
+    cfg = LegLengthConfig(beta=1.0, reach_l_max=False)
+    ctl = LegLengthController(cfg, LegGeometry(robot).full_length)
     rows = simulate(ctl, lambda t: 0.0, l0=0.80, T=1.5)
+    assert rows[0][2] == pytest.approx(cfg.straighten_accel)
     assert max(r[3] for r in rows) <= ctl.l_max + 1e-3
     assert rows[-1][3] == pytest.approx(ctl.l_max, abs=2e-3)
 
