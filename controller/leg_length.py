@@ -3,11 +3,12 @@
 The leg length l is the distance from the hip-pitch to the ankle-pitch joint centre. On
 touchdown the stance leg HOLDs its length l₀; once the CoM is within `straighten_distance`
 of the stance foot it STRAIGHTENs at constant acceleration l̈_str toward l_max (aimed, and
-re-aimed every tick, to arrive a lead δ after the stance's nominal end); after the fraction β of stance time it COLLAPSEs at constant acceleration −l̈_cl. The output l̈_des is
-realised in the QP by the leg-length row J_l q̈ + J̇_l v = l̈_des. When the hip-pitch centre
-is fixed on the knee's parent body and the ankle-pitch centre on its child (this robot; checked
-on the model at start-up), l depends on the knee angle θ alone, l² = P + B sin θ + C cos θ, and
-the row is the paper's knee acceleration l̈ = l′(θ) θ̈ + l″(θ) θ̇² (`KneeChain`); any other leg
+re-aimed every tick, to arrive a lead δ after the stance's nominal end); after the fraction β
+of stance time it COLLAPSEs at constant acceleration −l̈_cl. The output l̈_des is realised in
+the QP by the leg-length row J_l q̈ + J̇_l v = l̈_des. When the hip-pitch centre is fixed on
+the knee's parent body and the ankle-pitch centre on its child (this robot; checked on the
+model at start-up), l depends on the knee angle θ alone, l² = P + B sin θ + C cos θ, and the
+row is the paper's knee acceleration l̈ = l′(θ) θ̈ + l″(θ) θ̇² (`KneeChain`); any other leg
 uses the general two-point form.
 """
 
