@@ -70,20 +70,20 @@ class LegLengthConfig:
     kd: float = 30.0  # 1/s
     # HOLD after touchdown, slow walking (below fast_l_max_speeds; from there to its upper end
     # HOLD's gains go linearly to kp/kd and β to fast_beta, fixed per stance at touchdown). Soft
-    # since 2026-12-24 (was 200 / 30 with β = 0.8 at every speed): the new stance leg lands
-    # shortening at ~0.4 m/s, and at kd = 30 HOLD's damping alone asks l̈ ≈ +14 m/s², the peak of
-    # the CoM height acceleration (20 ms bins) just after each touchdown. Real stack, estimator,
-    # 0.7 m/s: 0.65 g stiff, 0.42 g soft. With the damping at 0.2 the soft hold lost the 30 N s
-    # pushes of the four-push test; with 0.05 and the lateral rolling CoP it loses nothing measured
-    # (four-push test, push_recovery, 48 lateral push phases, terrain drops; docs/notation.md
-    # departure 8). β = 1: no COLLAPSE below 1 m/s (it only adds fall speed with flat feet).
-    # 20 / 8 since 2026-12-24 evening (40 / 12 before; with the touchdown speed 0.1, 0.7 m/s:
-    # peak z̈ 0.36 g at 40 / 12, 0.31 g at 20 / 8; docs/notation.md departure 8).
+    # since 2026-12-24 (200 / 30 before, then 40 / 12): the new stance leg lands shortening at
+    # ~0.4 m/s, and at kd = 30 HOLD's damping alone asked l̈ ≈ +14 m/s², the CoM z̈ peak just after
+    # each touchdown (real stack, estimator, 0.7 m/s: 0.65 g stiff, 0.42 g soft; the push tests
+    # lose nothing measured; docs/notation.md departure 8). β = 1: no COLLAPSE in stance below
+    # 1 m/s (with flat feet it only adds fall speed at touchdown).
     touchdown_kp: float = 20.0  # 1/s²
     touchdown_kd: float = 8.0  # 1/s
     beta: float = 1.0  # fraction of stance time after which the leg collapses (1: it never does)
     fast_beta: float = 0.8
     max_speed: float = 0.3  # m/s, |l̇| limit while straightening/collapsing
+    # Double support: the old stance leg's machine runs on past βT, so the trailing leg COLLAPSEs
+    # (the paper's collapse "counteracts the vertical component of the toe-off"). False: no task
+    # there (before 2026-12-25; the QP pushed off with it, +0.22 g at touchdown; departure 18).
+    trailing_leg_collapse: bool = True
 
     def __post_init__(self) -> None:
         check(0.5 < self.l_max_fraction < 1.0, "leg_length.l_max_fraction", "must be in (0.5, 1)")
@@ -262,6 +262,12 @@ class LegLengthController:
         if self.phase is Phase.STRAIGHTEN:
             tau = self.beta * T_stance - t_stance + c.straighten_lead_s
             return self.straighten_accel(l, l_dot, tau) if c.reach_l_max else self.constant_straighten(l, l_dot)
+        return self.collapse(l_dot)
+
+    def collapse(self, l_dot: float) -> float:
+        """COLLAPSE: l̈ = −l̈_cl until l̇ = −max_speed, then damped at that speed [m/s²]. Also the
+        trailing leg's law in double support (trailing_leg_collapse)."""
+        c = self.config
         return -c.collapse_accel if l_dot > -c.max_speed else -c.kd * (l_dot + c.max_speed)
 
     def straighten_accel(self, l: float, l_dot: float, tau: float) -> float:

@@ -22,7 +22,15 @@ from quickster_hil.rotations import rotation_z
 
 @dataclass(frozen=True)
 class SwingConfig:
-    height: float = 0.09  # m, apex above the touchdown height (IHMC default)
+    # m, apex above the touchdown height, slow walking (|vx| commanded up to fast_height_speeds[0]);
+    # rising linearly to fast_height at fast_height_speeds[1], fixed per swing at lift-off. 0.05
+    # since 2026-12-25 (was 0.09, IHMC's default, at every speed): the swing foot's deceleration
+    # over the apex (quintics, peak 5.8 h/(T_sw/2)², ~−6 m/s² at 0.7 m/s) is most of the CoM's
+    # height-acceleration dip after mid-stance. In-process, truth, 0.7 m/s, 6-26 s, peak CoM z̈ by
+    # apex: 0.05 m 0.090 g, 0.06 0.099, 0.07 0.109, 0.09 0.129 g (docs/notation.md departure 18).
+    height: float = 0.05
+    fast_height: float = 0.09  # m; = height: no schedule
+    fast_height_speeds: tuple[float, float] = (0.7, 1.0)
     # m/s, downward foot speed at nominal touchdown. 0.1 since 2026-12-24 (was 0.3): the landing
     # foot's stop is part of the CoM height acceleration peak just after touchdown (real stack,
     # estimator, 0.7 m/s, with the 20 / 8 HOLD: 0.31 g; at 0.3: 0.36 g with the 40 / 12 HOLD,
@@ -61,7 +69,9 @@ class SwingConfig:
     min_remaining: float = 0.12  # s, and never lands sooner than this after the speed-up
 
     def __post_init__(self) -> None:
-        check(self.height > 0, "swing.height", "must be > 0")
+        check(self.height > 0 and self.fast_height > 0, "swing.height", "height and fast_height must be > 0")
+        check(0.0 <= self.fast_height_speeds[0] < self.fast_height_speeds[1], "swing.fast_height_speeds",
+              "must be two increasing speeds >= 0")
         check(0.0 < self.freeze_fraction <= 1.0, "swing.freeze_fraction", "must be in (0, 1]")
         check(self.release_distance > 0, "swing.release_distance", "must be > 0 (inf: never release)")
         check(0.0 <= self.early_contact_fraction < 1.0, "swing.early_contact_fraction", "must be in [0, 1)")
@@ -122,13 +132,14 @@ class SwingTrajectory:
         self.config, self.duration = config, duration
         self.touchdown_speed = by_speed(vx, config.fast_touchdown_speeds, config.touchdown_speed,
                                         config.fast_touchdown_speed)  # m/s, downward at touchdown
+        self.height = by_speed(vx, config.fast_height_speeds, config.height, config.fast_height)  # m, apex
         self.p_start = np.asarray(p_start, dtype=float).copy()
         z0 = self.p_start[2]
         start = np.array([self.p_start[0], self.p_start[1], yaw_start])
         zero = np.zeros(3)
         self._xy_yaw = quintic(start, zero, zero, start, zero, zero, duration)
         self._t_plan, self._horizon = 0.0, duration
-        self._z = quintic(z0, 0.0, 0.0, z0 + config.height, 0.0, 0.0, 0.5 * duration)
+        self._z = quintic(z0, 0.0, 0.0, z0 + self.height, 0.0, 0.0, 0.5 * duration)
         self._z_t0, self._z_descending = 0.0, False
         self.target = np.array([self.p_start[0], self.p_start[1], self.p_start[2], yaw_start])
         self.released = False  # the frozen target was let go (SwingConfig.release_distance)

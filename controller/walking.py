@@ -242,6 +242,8 @@ class Walker:
         if self.toe_off.sides:
             refs.toe_off = self._toe_off(terms, {trail})
         self._height(refs, terms, lead, phase, com_along_travel(terms.com, terms.v_com, self.hold[lead].p))
+        if refs.leg_length_accel and self.config.leg_length.trailing_leg_collapse:
+            refs.leg_length_accel[trail] = self.leg_length.collapse(self.legs.kinematics(terms, trail).l_dot)
         cop_trail = self._cop(terms, self.hold[trail], self.hold[trail].p)
         cop_lead = self._cop(terms, self.hold[lead], self.hold[lead].p)
         net = (1 - ramp) * cop_trail + ramp * cop_lead  # the pendulum base glides trail → lead

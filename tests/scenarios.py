@@ -18,6 +18,7 @@ import pinocchio as pin
 from controller.gait import GaitPhase, Mode
 from controller.leg_length import LegGeometry
 from controller.standing import standing_references
+from controller.swing import SwingConfig
 from controller.walking import Walker, WalkingConfig
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.references import WbcReferences
@@ -125,6 +126,9 @@ def _double_support(robot: RobotModel, name: str, q: np.ndarray, v: np.ndarray) 
     return Scenario(name, q, v, {s: True for s in SIDES}, refs)
 
 
+SCENARIO_WALKING = WalkingConfig(swing=SwingConfig(height=0.09, fast_height=0.09))
+
+
 def _single_support(robot: RobotModel, name: str, stance: str, v_forward: float, lift, v_swing,
                     swing_fraction: float) -> Scenario:
     """Stance foot flat and still on the ground, the other foot lifted and moving, the base
@@ -134,7 +138,7 @@ def _single_support(robot: RobotModel, name: str, stance: str, v_forward: float,
     q = place_foot(robot, q0, swing, np.array(lift))
     v = leg_rates(robot, q, np.array([v_forward, 0.0, 0.0]), {swing: np.r_[v_swing, 0.0, 0.0, 0.0]})
     terms = _terms(robot, q, v)
-    config = WalkingConfig()
+    config = SCENARIO_WALKING  # the swing's apex fixed at 9 cm, the height these lifts assume
     walker = Walker(robot, config, LegGeometry(robot))
     walker.latch_feet(terms)
     t_swing = swing_fraction * config.gait.swing_duration

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from controller.gait import GaitPhase, Mode
-from controller.leg_length import LegGeometry
+from controller.leg_length import LegGeometry, LegLengthConfig
 from controller.walking import Walker, WalkingConfig
 from controller.wbc.kinematics import RigidBodyTerms
 from controller.wbc.whole_body import WbcConfig, WbcWeights, WholeBodyController
@@ -47,8 +47,40 @@ def references(robot, terms, phase, config: WalkingConfig):
 def test_leg_length_control_asks_a_stance_leg_acceleration_and_no_pelvis_height(robot, double_support):
     terms, phase = walking_state(robot, double_support)
     _, refs = references(robot, terms, phase, WalkingConfig())
-    assert list(refs.leg_length_accel) == ["left"] and np.isfinite(refs.leg_length_accel["left"])
+    assert np.isfinite(refs.leg_length_accel["left"])
     assert refs.pelvis_height is None
+    # double support: the trailing (right) leg's machine runs on in COLLAPSE; at rest l̈ = −l̈_cl
+    expected = {"left", "right"} if double_support else {"left"}
+    assert set(refs.leg_length_accel) == expected
+    if double_support:
+        assert refs.leg_length_accel["right"] == -WalkingConfig().leg_length.collapse_accel
+
+
+def test_without_trailing_leg_collapse_double_support_has_only_the_stance_leg_task(robot):
+    terms, phase = walking_state(robot, double_support=True)
+    config = WalkingConfig(leg_length=LegLengthConfig(trailing_leg_collapse=False))
+    _, refs = references(robot, terms, phase, config)
+    assert list(refs.leg_length_accel) == ["left"]
+
+
+def test_the_qp_collapses_the_trailing_leg_in_double_support(robot):
+    """Both feet down side by side, at rest, the leg-length tasks outweighing the others: the
+    solved q̈ shortens the trailing leg by about l̈_cl against the same solve without its task
+    (not all of it: with the feet side by side it also rolls the pelvis, which the pelvis
+    orientation task resists; measured −0.24 against +0.04 m/s²)."""
+    terms, phase = walking_state(robot, double_support=True)
+    wbc = WholeBodyController(robot, WbcConfig(weights=WbcWeights(leg_length=3000.0)))
+    l_ddot = {}
+    for collapse in (True, False):
+        config = WalkingConfig(leg_length=LegLengthConfig(trailing_leg_collapse=collapse))
+        _, refs = references(robot, terms, phase, config)
+        out = wbc.solve(terms, wbc.build(terms, refs))
+        J, Jdot_v = wbc.leg_length_row(terms, "right")
+        l_ddot[collapse] = float(J[0] @ out.qdd + Jdot_v[0])
+    cl = WalkingConfig().leg_length.collapse_accel
+    assert l_ddot[True] < -0.5 * cl
+    assert l_ddot[True] < l_ddot[False] - 0.8 * cl
+    assert abs(l_ddot[False]) < 0.3 * cl
 
 
 @pytest.mark.parametrize("double_support", [False, True], ids=["single", "double"])

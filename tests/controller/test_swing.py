@@ -30,6 +30,16 @@ def test_lands_on_target_at_the_apex_height_in_between():
     assert np.arctan2(end.R[1, 0], end.R[0, 0]) == pytest.approx(0.2, abs=1e-3)
 
 
+@pytest.mark.parametrize("vx, expected", [(0.0, 0.05), (-0.7, 0.05), (0.85, 0.07), (1.0, 0.09), (1.5, 0.09)])
+def test_the_apex_rises_with_the_commanded_speed(vx, expected):
+    """height up to |vx| = fast_height_speeds[0], fast_height from [1], linear in between."""
+    config = SwingConfig(height=0.05, fast_height=0.09, fast_height_speeds=(0.7, 1.0))
+    swing = SwingTrajectory(config, np.zeros(3), 0.0, 0.5, vx)
+    apex = max(swing.update(k * 0.001, np.array([0.3, 0.0, 0.0]), 0.0).p[2] for k in range(501))
+    assert swing.height == pytest.approx(expected, abs=1e-12)
+    assert apex == pytest.approx(expected, abs=2e-3)
+
+
 def test_a_target_jump_mid_swing_keeps_position_and_velocity_continuous():
     _, refs = run_swing(lambda t: (np.array([0.3 if t < 0.3 else 0.45, 0.0, 0.0]), 0.0))
     p = np.array([r.p for r in refs])
@@ -152,3 +162,9 @@ def test_a_late_touchdown_follows_a_moving_target_when_tracking(mode):
 def test_release_distance_must_be_positive(bad):
     with pytest.raises(ConfigError, match="swing.release_distance"):
         SwingConfig(release_distance=bad)
+
+
+@pytest.mark.parametrize("bad", [dict(height=0.0), dict(fast_height=-0.01), dict(fast_height_speeds=(1.0, 0.7))])
+def test_apex_heights_and_their_speeds_are_checked(bad):
+    with pytest.raises(ConfigError, match="swing.(height|fast_height_speeds)"):
+        SwingConfig(**bad)
