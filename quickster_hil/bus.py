@@ -18,9 +18,8 @@ import lcm
 
 import lcmtypes
 from quickster_hil import channels, wire
+from quickster_hil.lcm_url import DEFAULT_URL, URL_ENV, default_url, url_with_port  # noqa: F401 (re-exported)
 
-DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's default group, loopback only (ttl=0)
-URL_ENV = "QUICKSTER_LCM_URL"
 # LCM drops messages silently when a reader lags: its per-subscription queue holds 30 messages by
 # default and the socket buffer ~212 kB (~140 messages of the whole bus). Measured: a burst of
 # 2000 x 1.5 kB messages arrives whole only with both raised (30 / 650 / 1750 of 2000 otherwise).
@@ -34,15 +33,6 @@ class MessageRejected(ValueError):
 
 class BusTimeout(TimeoutError):
     """A wait on the bus passed its deadline."""
-
-
-def default_url() -> str:
-    return os.environ.get(URL_ENV, DEFAULT_URL)
-
-
-def url_with_port(port: int) -> str:
-    """The default multicast group on another port (tests use one port each)."""
-    return f"udpm://239.255.76.67:{port}?ttl=0"
 
 
 def with_receive_buffer(url: str, size: int = RECEIVE_BUFFER_BYTES) -> str:

@@ -210,6 +210,7 @@ class Session:
             recording if has_recorder and recording.exists() else None)
         out = summarize(record)
         out.update({
+            "lcm_url": self.options.lcm_url,
             "outcome": outcome,
             "error": None if error is None else str(error),
             "failed_process": None if error is None else error.process,

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 from datetime import datetime
@@ -21,6 +22,7 @@ from quickster_hil import channels, scenarios
 from quickster_hil.bus import Bus
 from quickster_hil.cli_common import add_common
 from quickster_hil.config import ConfigError, dump_toml
+from quickster_hil.lcm_url import URL_ENV, BadUrl, PrivateBus, require_local, reserve_private_bus
 from quickster_hil.launch_session import Interrupted, RunFailed, Session
 from quickster_hil.process_plan import (RESTARTABLE, RunOptions, full_plan, parse_process_cmd,
                                         process_specs, write_process_configs)
@@ -84,7 +86,7 @@ def _add_scenario_options(parser: argparse.ArgumentParser, speeds: bool) -> None
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
-    add_common(parser)
+    add_common(parser, private_bus=True)
     parser.add_argument("--state-source", choices=("estimate", "truth"), default="estimate",
                         help="what the controller reads (the estimator runs either way)")
     parser.add_argument("--realtime", action="store_true", help="pace the sim by the wall clock (default: lockstep)")
@@ -127,9 +129,9 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     _add_run_options(parser)
 
 
-def run_options(args: argparse.Namespace) -> RunOptions:
+def run_options(args: argparse.Namespace, url: str) -> RunOptions:
     return RunOptions(
-        lcm_url=args.lcm_url, model=str(Path(args.model).resolve()), state_source=args.state_source,
+        lcm_url=url, model=str(Path(args.model).resolve()), state_source=args.state_source,
         realtime=args.realtime, seed=args.seed, sim_set=tuple(args.sim_set),
         estimator_set=tuple(args.estimator_set), controller_set=tuple(args.controller_set),
         recorder=not args.no_recorder, process_cmd=parse_process_cmd(args.process_cmd),
@@ -186,16 +188,36 @@ def run(scenario: scenarios.Scenario, options: RunOptions, out_dir: Path, plan: 
     return {"completed": 0, "fell": 0, "interrupted": 130}.get(outcome, 1)
 
 
+def choose_bus(url: str | None) -> tuple[str, PrivateBus | None]:
+    """(URL, its reservation): --lcm-url, else $QUICKSTER_LCM_URL, else a private bus held by
+    this process (released when it exits). Raises BadUrl for a URL a run cannot use."""
+    url = url or os.environ.get(URL_ENV)
+    if url:
+        return str(require_local(url)), None
+    bus = reserve_private_bus()
+    return bus.url, bus
+
+
 def _run_cli(args: argparse.Namespace, name: str, out_dir: Path) -> int:
     out_dir = out_dir.resolve()
+    command = getattr(args, "command", "run")
+    try:
+        url, reservation = choose_bus(args.lcm_url)
+    except (BadUrl, OSError) as exc:
+        print(f"quickster-hil {command}: {exc}", file=sys.stderr)
+        return 2
     try:
         scenario = scenario_from(args, name)
-        options = run_options(args)
+        options = run_options(args, url)
         plan = prepare(scenario, options, out_dir)
     except ConfigError as exc:
-        print(f"quickster-hil {getattr(args, 'command', 'run')}: {exc}", file=sys.stderr)
+        print(f"quickster-hil {command}: {exc}", file=sys.stderr)
         return 2
-    return run(scenario, options, out_dir, plan, quiet=args.quiet)
+    try:
+        return run(scenario, options, out_dir, plan, quiet=args.quiet)
+    finally:
+        if reservation is not None:
+            reservation.release()
 
 
 def _catch_signals(session: Session):
