@@ -1,45 +1,67 @@
-"""LCM encoding of the controller's outputs (JOINT_COMMAND through quickster_hil.wire_encode,
-CONTROLLER_STATUS through StatusEncoder: lcm-gen's bytes, packed faster), decoding of
-WALKING_COMMAND, and the CONTROLLER_ARM request (channel, message, validator). No logic beyond
-plain field copies and the hold/damping command layout."""
+"""The controller's messages: JOINT_COMMAND and CONTROLLER_STATUS built from the core's outputs
+(the bus encodes and seals them), WALKING_COMMAND decoded, and the CONTROLLER_ARM request
+(channel, message, validator). No logic beyond plain field copies and the hold/damping layout."""
 
 from __future__ import annotations
 
-import struct
+from typing import Sequence
 
 import numpy as np
 
 import lcmtypes
 from controller.core import ControllerOutput, WalkingRequest
 from controller.status import ControllerStatus
-from quickster_hil import wire, wire_encode
 from quickster_hil.bus import MessageRejected, stats_fields
 
 CONTROLLER_ARM = "CONTROLLER_ARM"  # lcmtypes.controller_arm_t: arm / disarm a running controller
 MAX_REQUESTER_LENGTH = 128
 
 
-def joint_command(encoder: wire_encode.JointCommandEncoder, out: ControllerOutput, state_utime: int,
-                  utime: int) -> bytes:
+def _blank(msg_type):
+    """An lcmtypes instance without its __init__ defaults (the caller sets every field)."""
+    return msg_type.__new__(msg_type)
+
+
+class CommandBuilder:
+    """JOINT_COMMAND messages for a fixed list of joints (tau_ff [N m], q_des [rad], qd_des
+    [rad/s], kp [N m/rad], kd [N m s/rad], one value per joint)."""
+
+    def __init__(self, joint_names: Sequence[str]):
+        self.joint_names = list(joint_names)
+        self.num_joints = len(self.joint_names)
+        self.zeros = np.zeros(self.num_joints)
+
+    def message(self, utime: int, state_utime: int, mode: int, tau_ff, q_des, qd_des, kp, kd):
+        msg = _blank(lcmtypes.joint_command_t)
+        msg.utime, msg.publisher_id, msg.seq, msg.state_utime, msg.mode = int(utime), 0, 0, int(state_utime), mode
+        msg.num_joints, msg.joint_name = self.num_joints, self.joint_names
+        msg.tau_ff, msg.q_des, msg.qd_des, msg.kp, msg.kd = tau_ff, q_des, qd_des, kp, kd
+        msg.crc32 = 0
+        for values in (tau_ff, q_des, qd_des, kp, kd):
+            if len(values) != self.num_joints:
+                raise ValueError(f"joint command array of {len(values)} values, expected {self.num_joints}")
+        return msg
+
+
+def joint_command(builder: CommandBuilder, out: ControllerOutput, state_utime: int, utime: int):
     """The JOINT_COMMAND of a core tick: τ_ff = out.tau with damping out.kd, no PD targets."""
-    msg_type = lcmtypes.joint_command_t
-    zeros = np.zeros(encoder.num_joints)
-    mode = msg_type.MODE_DAMPING if out.damping else msg_type.MODE_TORQUE
-    return encoder.encode(int(utime), int(state_utime), mode, out.tau, zeros, zeros, zeros, out.kd)
+    mode = lcmtypes.joint_command_t.MODE_DAMPING if out.damping else lcmtypes.joint_command_t.MODE_TORQUE
+    z = builder.zeros
+    return builder.message(utime, state_utime, mode, out.tau, z, z, z, out.kd)
 
 
-def damping_command(encoder: wire_encode.JointCommandEncoder, kd: float, state_utime: int, utime: int) -> bytes:
+def damping_command(builder: CommandBuilder, kd: float, state_utime: int, utime: int):
     """MODE_DAMPING with the same kd [N m s/rad] on every joint."""
-    n = encoder.num_joints
-    out = ControllerOutput(True, np.zeros(n), np.full(n, kd), ControllerStatus())
-    return joint_command(encoder, out, state_utime, utime)
+    z = builder.zeros
+    return builder.message(utime, state_utime, lcmtypes.joint_command_t.MODE_DAMPING, z, z, z, z,
+                           np.full(builder.num_joints, float(kd)))
 
 
-def hold_command(encoder: wire_encode.JointCommandEncoder, q_hold: np.ndarray, kp: np.ndarray, kd: np.ndarray,
-                 state_utime: int, utime: int) -> bytes:
+def hold_command(builder: CommandBuilder, q_hold: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+                 state_utime: int, utime: int):
     """PD hold of the posture q_hold [rad] with damping: τ = kp (q_hold − q) − kd q̇ (torque mode)."""
-    torque, zeros = lcmtypes.joint_command_t.MODE_TORQUE, np.zeros(encoder.num_joints)
-    return encoder.encode(int(utime), int(state_utime), torque, zeros, q_hold, zeros, kp, kd)
+    z = builder.zeros
+    return builder.message(utime, state_utime, lcmtypes.joint_command_t.MODE_TORQUE, z, q_hold, z, kp, kd)
 
 
 def arm_request(action: int, requester: str, utime: int) -> lcmtypes.controller_arm_t:
@@ -69,40 +91,24 @@ def walking_request(msg) -> WalkingRequest:
     )
 
 
-class StatusEncoder:
-    """CONTROLLER_STATUS bytes of a ControllerStatus: those lcmtypes.controller_status_t.encode()
-    gives, packed with precompiled formats (the channel names only when they change)."""
-
-    _HEAD = struct.Struct(">qi")  # utime, tick
-    # support_side, step_count, time_in_state, step_duration, alip_x/y/L_x/L_y, alip_predicted,
-    # pendulum_base_in_world, touchdown_desired_in_world, swing_foot_desired_in_world
-    _MIDDLE = struct.Struct(">bidddddd4d3d3d3d")
-    # leg_length, leg_length_desired_accel, cop desired/measured, CoM position/velocity,
-    # velocity_command, qp_status, qp_iterations, qp_solve_time_ms, tick_time_ms, num_channels
-    _TAIL = struct.Struct(">dd3d3d3d3d3dbiddi")
-
-    def __init__(self):
-        self.fingerprint = lcmtypes.controller_status_t._get_packed_fingerprint()
-        self.channels = wire.KnownStrings()
-
-    def encode(self, s: ControllerStatus, tick_time_ms: float, bus_stats) -> bytes:
-        """s as CONTROLLER_STATUS, with tick_time_ms [ms] and the message counts of bus_stats."""
-        count, channels, received, decode_errors = stats_fields(bus_stats)
-        if channels != self.channels.strings:
-            self.channels = wire.KnownStrings(channels)
-        alip_x, alip_y, alip_L_x, alip_L_y = s.alip.tolist()
-        # vectors are cut to their sizes, as lcm-gen cuts them (and fewer values raise, as there)
-        middle = self._MIDDLE.pack(
-            int(s.support_side), int(s.step_count), float(s.time_in_state), float(s.step_duration),
-            alip_x, alip_y, alip_L_x, alip_L_y, *s.alip_predicted.tolist()[:4], *s.pendulum_base.tolist()[:3],
-            *s.touchdown_desired.tolist()[:3], *s.swing_desired.tolist()[:3])
-        tail = self._TAIL.pack(
-            float(s.leg_length), float(s.leg_length_accel), *s.cop_desired.tolist()[:3],
-            *s.cop_measured.tolist()[:3], *s.com.tolist()[:3], *s.v_com.tolist()[:3],
-            *s.velocity_command.tolist()[:3], int(s.qp_status), int(s.qp_iterations), float(s.qp_solve_time_ms),
-            float(tick_time_ms), count)
-        string = wire.encode_string
-        return b"".join((self.fingerprint, self._HEAD.pack(int(s.utime), int(s.tick)), string(s.state_source),
-                         string(s.safety_state), string(s.message), string(s.fsm_state), middle,
-                         string(s.leg_length_phase), tail, self.channels.block,
-                         struct.pack(f">{2 * count}i", *received, *decode_errors)))
+def status_message(s: ControllerStatus, tick_time_ms: float, bus_stats, core_faults: int = 0):
+    """s as a controller_status_t, with tick_time_ms [ms], the fault count and the message counts
+    of bus_stats (vectors are cut to their sizes, as lcm-gen cuts them)."""
+    msg = _blank(lcmtypes.controller_status_t)
+    msg.utime, msg.publisher_id, msg.seq, msg.tick = int(s.utime), 0, 0, int(s.tick)
+    msg.state_source, msg.safety_state, msg.message, msg.fsm_state = s.state_source, s.safety_state, s.message, s.fsm_state
+    msg.support_side, msg.step_count = int(s.support_side), int(s.step_count)
+    msg.time_in_state, msg.step_duration = float(s.time_in_state), float(s.step_duration)
+    msg.alip_x, msg.alip_y, msg.alip_L_x, msg.alip_L_y = (float(v) for v in s.alip)
+    msg.alip_predicted, msg.pendulum_base_in_world = s.alip_predicted, s.pendulum_base
+    msg.touchdown_desired_in_world, msg.swing_foot_desired_in_world = s.touchdown_desired, s.swing_desired
+    msg.leg_length_phase, msg.leg_length = s.leg_length_phase, float(s.leg_length)
+    msg.leg_length_desired_accel = float(s.leg_length_accel)
+    msg.cop_desired_in_world, msg.cop_measured_in_world = s.cop_desired, s.cop_measured
+    msg.com_position_in_world, msg.com_velocity_in_world, msg.velocity_command = s.com, s.v_com, s.velocity_command
+    msg.qp_status, msg.qp_iterations = int(s.qp_status), int(s.qp_iterations)
+    msg.qp_solve_time_ms, msg.tick_time_ms = float(s.qp_solve_time_ms), float(tick_time_ms)
+    msg.core_faults = int(core_faults)
+    msg.num_channels, msg.channel, msg.received, msg.decode_errors = stats_fields(bus_stats)
+    msg.crc32 = 0
+    return msg

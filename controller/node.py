@@ -1,148 +1,92 @@
 """The controller process: STATE_ESTIMATE (or SIM_TRUTH) in, JOINT_COMMAND + CONTROLLER_STATUS out,
 behind the safety state machine (controller/safety.py) and the arming rules (controller/arming.py).
 
-Each loop drains the bus (the handlers only record: the newest state, the latest ROBOT_STATE, arm
-requests, walking commands) and then runs one cycle: arming, the safety machine, and what it says
-to do. ARMED: the core runs on the newest state and its command echoes that state's utime.
-HOLD / DAMPING / DISARMED: the latest ROBOT_STATE is answered with a hold or damping command
-echoing its utime (so a lockstep sim accepts it), never NaN. Acting only on the newest state keeps
-a slow tick from building a backlog in real time. WALKING_COMMANDs are queued and take effect when
-the state time reaches their utime. On SIGINT/SIGTERM the node sends damping for a few cycles.
+Each loop drains the bus (controller/inputs.py: the handlers only record, and only states of one
+stream per channel get through) and runs one cycle: restarts and conflicts on the bus, arming,
+the safety machine, and what it says to do. ARMED: the core runs on the newest state and its
+command echoes that state's utime. HOLD / DAMPING / DISARMED: the latest ROBOT_STATE is answered
+with a hold or damping command echoing its utime (so a lockstep sim accepts it), never NaN; on a
+lockstep sim the answer waits `safety.lockstep_answer_delay` of wall time, so that a missing
+state stream pauses the world instead of letting the robot topple in a hold. An exception in
+the core or anywhere in the loop never ends the process: damping for that tick, a fresh core
+(controller/faults.py). On SIGINT/SIGTERM the node sends damping for a few cycles.
 """
 
 from __future__ import annotations
 
-import bisect
 import sys
 import time
 
 import numpy as np
 
-import lcmtypes
 from controller import messages
 from controller.arming import Arming, BusKind
 from controller.config import ControllerConfig
-from controller.core import Quickster, WalkingRequest
+from controller.core import Quickster
+from controller.faults import FaultInjector
+from controller.inputs import ControllerInputs
 from controller.safety import Action, SafetyMachine, SafetyState, fall_reason
 from controller.state import from_message
 from controller.status import ControllerStatus
-from quickster_hil import channels, validate, wire, wire_encode
+from quickster_hil import channels
 from quickster_hil.bus import Bus, Heartbeat
+from quickster_hil.fault_log import FaultLog
 from quickster_hil.model import RobotModel
+from quickster_hil.validate import JointLimits
 
-SOURCES = {"estimate": channels.STATE_ESTIMATE, "truth": channels.SIM_TRUTH}
 WAIT_S = 0.005  # s, longest sleep between cycles (the wall-time watchdog's resolution)
 ARM_RETRY_S = 0.1  # s between automatic arming attempts
+CONFLICT_ACTIVE_S = 1.0  # s wall: a second publisher heard this recently still refuses an ARM
 
 
 def log(text: str) -> None:
     print(f"[controller] {text}", file=sys.stderr, flush=True)
 
 
-class WalkingCommandQueue:
-    """WALKING_COMMANDs ordered by utime; `current(t)` is the latest one due at time t."""
-
-    def __init__(self):
-        self.utimes: list[int] = []
-        self.requests: list[WalkingRequest] = []
-        self.active = WalkingRequest()
-
-    def push(self, utime: int, request: WalkingRequest) -> None:
-        i = bisect.bisect_right(self.utimes, utime)
-        self.utimes.insert(i, utime)
-        self.requests.insert(i, request)
-
-    def current(self, utime: int) -> WalkingRequest:
-        while self.utimes and self.utimes[0] <= utime:
-            self.utimes.pop(0)
-            self.active = self.requests.pop(0)
-        return self.active
-
-
 class ControllerNode:
     def __init__(self, bus: Bus, robot: RobotModel, config: ControllerConfig, state_source: str,
                  arm: bool = False):
-        self.bus, self.robot, self.config = bus, robot, config
-        self.state_source, self.channel = state_source, SOURCES[state_source]
-        self.core = Quickster(robot, config)
-        self.commands = WalkingCommandQueue()
+        self.bus, self.robot, self.config, self.state_source = bus, robot, config, state_source
+        self.inputs = ControllerInputs(bus, robot.joint_names, JointLimits.of(robot), state_source,
+                                       config.node.stream)
+        self.channel = self.inputs.channel
+        self.core: Quickster | None = None  # built when control (re)starts
+        self.steps_before = 0  # steps of the cores replaced so far (CONTROLLER_STATUS counts on)
+        self.ticks = 0  # core ticks over every core
         self.heartbeat = Heartbeat(bus, "controller", config.node.heartbeat_hz)
         self.safety = SafetyMachine(config.safety)
         self.arming = Arming(config.safety, robot.joint_names)
+        faults = config.faults
+        self.fault_log = FaultLog("[controller]", faults.burst, faults.burst_window)
+        self.injector = FaultInjector(faults)
+        self.core_faults = 0
         self.arm_flag, self.auto_arm, self.next_arm_try = arm, True, 0.0
         limits = robot.torque_limits()
         self.hold_kp = config.safety.hold_kp_per_torque_limit * limits
         self.hold_kd = config.safety.hold_kd_per_torque_limit * limits
         self.standing_height = robot.files.config.standing_base_height
-        self.pending = None  # newest state not acted on yet
-        self.robot_state = None  # latest ROBOT_STATE
+        self.commands = messages.CommandBuilder(robot.joint_names)
         self.unanswered_since: float | None = None  # s wall, first ROBOT_STATE since the last answer
         self.answered_utime: int | None = None  # latest ROBOT_STATE answered in a safe mode
         self.acted_utime = -1
-        self.last_command: bytes | None = None  # the JOINT_COMMAND of acted_utime, encoded
-        self.command_encoder = wire_encode.JointCommandEncoder(robot.joint_names)
-        self.status_encoder = messages.StatusEncoder()
+        self.last_command = None  # the JOINT_COMMAND of acted_utime
         self.q_hold: np.ndarray | None = None
-        self.arm_requests: list = []
+        self.outage_wall: float | None = None  # s wall, when the current safe-mode outage began
+        self.conflicts_reported: set[tuple[str, int]] = set()
         self.arm_result = ""  # outcome of the last ARM/DISARM request, for the next heartbeat
         self.safe_ticks = 0
         self.stop_requested = False
-        self._subscribe(state_source)
-
-    def _subscribe(self, state_source: str) -> None:
-        names, bus = self.robot.joint_names, self.bus
-        truth = {"validate": validate.make_sim_truth(names), "decode": wire.SimTruthDecoder(names).decode}
-        if state_source == "estimate":
-            bus.subscribe(channels.STATE_ESTIMATE, self.on_state, validate.make_state_estimate(names),
-                          decode=wire.StateEstimateDecoder(names).decode)
-            bus.subscribe(channels.SIM_TRUTH, self.on_sim_truth, **truth)
-        else:
-            bus.subscribe(channels.SIM_TRUTH, self.on_truth_state, **truth)
-        bus.subscribe(channels.ROBOT_STATE, self.on_robot_state, validate.make_robot_state(names))
-        bus.subscribe(channels.WALKING_COMMAND, self.on_walking_command, validate.walking_command)
-        bus.subscribe(messages.CONTROLLER_ARM, self.arm_requests.append, messages.validate_arm_request,
-                      msg_type=lcmtypes.controller_arm_t)
-
-    # --- handlers: record only ------------------------------------------------------------------
-
-    def on_walking_command(self, msg) -> None:
-        self.commands.push(int(msg.utime), messages.walking_request(msg))
-
-    def on_state(self, msg) -> None:
-        if msg.utime > self.acted_utime:
-            newest = self.pending is None or msg.utime > self.pending.utime
-            # the estimator re-sends its last estimate as invalid when ROBOT_STATE goes stale:
-            # that copy must not replace the valid original of the same utime
-            if newest or (msg.utime == self.pending.utime and getattr(msg, "valid", True)):
-                self.pending = msg
-        elif msg.utime == self.acted_utime and self.last_command is not None \
-                and self.safety.state is SafetyState.ARMED:
-            self.bus.publish_bytes(channels.JOINT_COMMAND, self.last_command)  # a repeated state (start-up)
-
-    def on_sim_truth(self, _msg) -> None:
-        self.arming.sim_seen = True
-
-    def on_truth_state(self, msg) -> None:
-        self.on_sim_truth(msg)
-        self.on_state(msg)
-
-    def on_robot_state(self, msg) -> None:
-        if self.robot_state is not None and msg.utime < self.robot_state.utime:
-            self.acted_utime = -1  # the robot's clock restarted: states from now on are new
-        now = time.monotonic()
-        self.safety.observe_robot_state(msg.utime)
-        self.robot_state = msg
-        if self.unanswered_since is None:
-            self.unanswered_since = now
-        self.arming.add(msg, now)
 
     # --- one cycle ------------------------------------------------------------------------------
 
     def cycle(self) -> None:
         now = time.monotonic()
+        self._take_robot_states(now)
+        self._bus_events()
         self.arming.note_rejections(now, self.bus.stats[channels.ROBOT_STATE].decode_errors)
         self._handle_arm_requests(now)
         self._auto_arm(now)
+        self._take_repeats()
         acted = self._offer_pending(now)
         self.safety.check(now)
         self._report_transitions()
@@ -152,11 +96,50 @@ class ControllerNode:
         if action is Action.CONTROL and acted is not None:
             self._control(acted)
         elif action in (Action.HOLD, Action.DAMP) and self.unanswered_since is not None \
-                and now - self.unanswered_since >= self.safety.answer_delay():
+                and now - self.unanswered_since >= self._answer_delay(now):
             self._answer_robot_state(action)
 
+    def _take_robot_states(self, now: float) -> None:
+        heard = self.inputs.heard
+        for msg in heard.unconfirmed:  # a restarted clock, not yet trusted: keep it damped
+            self._send(messages.damping_command(self.commands, self.config.fallback.damping_kd, msg.utime, msg.utime))
+        heard.unconfirmed.clear()
+        if heard.robot_state_new:
+            heard.robot_state_new = False
+            self.safety.observe_robot_state(heard.robot_state.utime)
+            if self.unanswered_since is None:
+                self.unanswered_since = now
+            self.arming.add(heard.robot_state, now)
+        self.arming.sim_seen = heard.sim_seen
+
+    def _bus_events(self) -> None:
+        """Restarted streams void the core; a second publisher on a state channel latches damping."""
+        for channel, why in self.inputs.take_restarts().items():
+            log(f"{channel} stream replaced: {why}")
+            self._drop_core()
+            if channel == channels.ROBOT_STATE:
+                rs = self.inputs.heard.robot_state
+                self.safety.robot_restarted(rs.utime if rs is not None else 0, why)
+                self.acted_utime, self.answered_utime, self.q_hold = -1, None, None
+        for channel, conflict in self.inputs.conflicts():
+            key = (channel, conflict.publisher_id)
+            if key not in self.conflicts_reported:
+                self.conflicts_reported.add(key)
+                self.safety.fault(self.inputs.describe(channel, conflict), latch=True)
+
+    def _answer_delay(self, now: float) -> float:
+        """s wall a ROBOT_STATE waits for its safe-mode answer: while resuming (safety.py), and
+        on a lockstep sim for the first `lockstep_pause` of an outage (the sim then waits too)."""
+        cfg = self.config.safety
+        delay = self.safety.answer_delay()
+        if self.inputs.heard.lockstep and self.safety.state is SafetyState.HOLD:
+            self.outage_wall = self.outage_wall if self.outage_wall is not None else now
+            if now - self.outage_wall < cfg.lockstep_pause:
+                delay = max(delay, cfg.lockstep_answer_delay)
+        return delay
+
     def _offer_pending(self, now: float):
-        msg, self.pending = self.pending, None
+        msg, self.inputs.heard.pending = self.inputs.heard.pending, None
         if msg is None:
             return None
         fall = fall_reason(msg.base_position_in_world, msg.base_quat_wxyz, msg.foot_position_in_world,
@@ -165,30 +148,70 @@ class ControllerNode:
         return msg if self.safety.on_state(int(msg.utime), now, valid, status, fall) else None
 
     def _control(self, msg) -> None:
-        if self.safety.take_reinit():
+        if self.safety.take_reinit() or self.core is None:
+            self._drop_core()
             self.core = Quickster(self.robot, self.config)
+        self.outage_wall = None
         t_arrival = self.bus.stats[self.channel].last_arrival_perf
-        state = from_message(msg, self.state_source)
-        out = self.core.step(state, self.commands.current(state.utime))
-        command = messages.joint_command(self.command_encoder, out, msg.utime, msg.utime)
-        tick_ms = (time.perf_counter() - t_arrival) * 1e3
-        self.bus.publish_bytes(channels.JOINT_COMMAND, command)
-        self._publish_status(out.status, tick_ms)
+        try:
+            state = from_message(msg, self.state_source)
+            out = self.core.step(state, self.inputs.commands.current(state.utime))
+            self.ticks += 1
+            self.injector.after_core_step(self.ticks)
+            command = messages.joint_command(self.commands, out, msg.utime, msg.utime)
+        except Exception as exc:  # noqa: BLE001 - a core fault must never end the process
+            self._core_fault(exc, msg)
+            return
+        self._send(command)
+        out.status.step_count += self.steps_before
+        self._publish_status(out.status, (time.perf_counter() - t_arrival) * 1e3)
         self.acted_utime, self.last_command = int(msg.utime), command
 
+    def _drop_core(self) -> None:
+        """A fresh core next time control runs (its step count carries on in the status)."""
+        if self.core is not None:
+            self.steps_before += self.core.gait.step_count
+        self.core = None
+
+    def _core_fault(self, exc: BaseException, msg) -> None:
+        """Damping for the state that failed, a fresh core next time, the fault counted."""
+        self._drop_core()
+        self.core_faults += 1
+        burst = self.fault_log.record(exc, "the core", time.monotonic())
+        self._send(messages.damping_command(self.commands, self.config.fallback.damping_kd, msg.utime, msg.utime))
+        self.answered_utime = int(msg.utime)
+        reason = f"core fault #{self.core_faults}: {type(exc).__name__}: {exc}"[:200]
+        if burst:
+            reason = f"{self.config.faults.burst} core faults within {self.config.faults.burst_window:g} s; " \
+                     f"last: {reason}"
+        self.safety.fault(reason, latch=burst)
+        self._report_transitions()
+
+    def _take_repeats(self) -> None:
+        """A state sent again (a lockstep sim re-sending its first tick until answered): answered
+        again with the same command, or, not acted on yet (the node was not armed then), offered
+        again as the newest state."""
+        heard = self.inputs.heard
+        for msg in heard.repeats:
+            if msg.utime == self.acted_utime and self.last_command is not None and \
+                    self.safety.state is SafetyState.ARMED:
+                self._send(self.last_command)
+            elif msg.utime > self.acted_utime and (heard.pending is None or msg.utime >= heard.pending.utime):
+                heard.pending = msg
+        heard.repeats.clear()
+
     def _answer_robot_state(self, action: Action) -> None:
-        rs = self.robot_state
+        rs = self.inputs.heard.robot_state
         if rs is None or rs.utime == self.answered_utime:
             return
         t0 = time.perf_counter()
-        encoder = self.command_encoder
         if action is Action.HOLD:
             if self.q_hold is None:
                 self.q_hold = np.array(rs.q, dtype=float)
-            command = messages.hold_command(encoder, self.q_hold, self.hold_kp, self.hold_kd, rs.utime, rs.utime)
+            command = messages.hold_command(self.commands, self.q_hold, self.hold_kp, self.hold_kd, rs.utime, rs.utime)
         else:
-            command = messages.damping_command(encoder, self.config.fallback.damping_kd, rs.utime, rs.utime)
-        self.bus.publish_bytes(channels.JOINT_COMMAND, command)
+            command = messages.damping_command(self.commands, self.config.fallback.damping_kd, rs.utime, rs.utime)
+        self._send(command)
         status = messages.safe_mode_status(rs.utime, self.safe_ticks, self.state_source,
                                            self.safety.state.value, self.safety.reason)
         self._publish_status(status, (time.perf_counter() - t0) * 1e3)
@@ -198,7 +221,8 @@ class ControllerNode:
     # --- arming ---------------------------------------------------------------------------------
 
     def _handle_arm_requests(self, now: float) -> None:
-        requests, self.arm_requests[:] = list(self.arm_requests), []
+        requests = list(self.inputs.heard.arm_requests)
+        self.inputs.heard.arm_requests.clear()
         for req in requests:
             if req.action == req.ACTION_DISARM:
                 self.auto_arm = False
@@ -227,7 +251,10 @@ class ControllerNode:
 
     def _try_arm(self, now: float, why: str) -> str:
         """Arm if the checks pass; return '' then, else the refusal naming each failed check."""
-        if self.robot_state is None:
+        live = [self.inputs.describe(ch, c) for ch, c in self.inputs.conflicts() if now - c.last_wall < CONFLICT_ACTIVE_S]
+        if live:
+            refusal = "; ".join(live)
+        elif self.inputs.heard.robot_state is None:
             refusal = "no valid ROBOT_STATE yet"
         else:
             stats = self.bus.stats[channels.ROBOT_STATE]
@@ -236,6 +263,9 @@ class ControllerNode:
             if self.safety.state is SafetyState.DISARMED:
                 self.safety.disarm(f"arm refused: {refusal}")
             return refusal
+        for gate in self.inputs.gates.values():
+            gate.conflict = None  # armed again: a new second publisher is reported anew
+        self.conflicts_reported.clear()
         self.safety.arm(now, why)
         return ""
 
@@ -243,11 +273,13 @@ class ControllerNode:
 
     def _report_transitions(self) -> None:
         for state, reason in self.safety.take_transitions():
-            rs = self.robot_state
+            rs = self.inputs.heard.robot_state
             self.q_hold = np.array(rs.q, dtype=float) if state is SafetyState.HOLD and rs is not None else None
+            if state is not SafetyState.HOLD:
+                self.outage_wall = None
             t = "-" if rs is None else f"{rs.utime * 1e-6:.3f}"
             log(f"t={t} s: {state.value}: {reason}")
-            self.heartbeat.maybe_send(self.heartbeat_utime(), self.status_text(), force=True)
+            self._send_heartbeat(force=True)
 
     def status_text(self) -> str:
         s = self.safety
@@ -260,28 +292,48 @@ class ControllerNode:
         return f"{text} [{self.arm_result}]" if self.arm_result else text
 
     def heartbeat_utime(self) -> int:
-        return self.robot_state.utime if self.robot_state is not None else max(self.acted_utime, 0)
+        rs = self.inputs.heard.robot_state
+        return rs.utime if rs is not None else max(self.acted_utime, 0)
+
+    def _send_heartbeat(self, force: bool = False) -> None:
+        self.heartbeat.faults = self.fault_log.count
+        self.heartbeat.maybe_send(self.heartbeat_utime(), self.status_text(), force=force)
 
     # --- loop -----------------------------------------------------------------------------------
 
     def run(self) -> None:
         while not self.stop_requested:
-            if self.bus.wait_readable(WAIT_S):
-                self.bus.drain()
-            self.cycle()
+            try:
+                if self.bus.wait_readable(WAIT_S):
+                    self.bus.drain()
+                self.cycle()
+            except Exception as exc:  # noqa: BLE001 - no exception ends a control process
+                self._loop_fault(exc)
             force = bool(self.arm_result)
-            self.heartbeat.maybe_send(self.heartbeat_utime(), self.status_text(), force=force)
+            self._send_heartbeat(force=force)
             self.arm_result = "" if force else self.arm_result
         self.shutdown()
 
+    def _loop_fault(self, exc: BaseException) -> None:
+        """An exception outside the core: logged and counted, damping, the loop goes on."""
+        self._drop_core()
+        burst = self.fault_log.record(exc, "the node's loop", time.monotonic())
+        self.safety.fault(f"node fault: {type(exc).__name__}: {exc}"[:200], latch=burst)
+        try:
+            self.publish_damping()
+        except Exception:  # noqa: BLE001 - the bus itself failing: nothing more to send
+            pass
+
     def publish_damping(self) -> None:
         utime = self.heartbeat_utime()
-        self.bus.publish_bytes(channels.JOINT_COMMAND, messages.damping_command(
-            self.command_encoder, self.config.fallback.damping_kd, utime, utime))
+        self._send(messages.damping_command(self.commands, self.config.fallback.damping_kd, utime, utime))
+
+    def _send(self, command) -> None:
+        self.bus.publish(channels.JOINT_COMMAND, command)
 
     def _publish_status(self, status: ControllerStatus, tick_ms: float) -> None:
-        data = self.status_encoder.encode(status, tick_ms, self.bus.stats)
-        self.bus.publish_bytes(channels.CONTROLLER_STATUS, data)
+        msg = messages.status_message(status, tick_ms, self.bus.stats, self.core_faults)
+        self.bus.publish(channels.CONTROLLER_STATUS, msg)
 
     def shutdown(self) -> None:
         """Damping for a few cycles (answering the latest ROBOT_STATE), then a final heartbeat."""
@@ -289,7 +341,11 @@ class ControllerNode:
         for _ in range(node.shutdown_damping_cycles):
             self.publish_damping()
             if self.bus.wait_readable(node.shutdown_damping_period):
-                self.bus.drain()
+                try:
+                    self.bus.drain()
+                    self._take_robot_states(time.monotonic())
+                except Exception as exc:  # noqa: BLE001 - shutting down: log and go on damping
+                    self.fault_log.record(exc, "shutdown", time.monotonic())
         self.heartbeat.maybe_send(self.heartbeat_utime(), "exiting", force=True)
-        log(f"stopped after {self.core.tick} core ticks and {self.safe_ticks} safe-mode answers; "
-            f"sent damping for {node.shutdown_damping_cycles} cycles")
+        log(f"stopped after {self.ticks} core ticks, {self.core_faults} core faults and {self.safe_ticks} "
+            f"safe-mode answers; sent damping for {node.shutdown_damping_cycles} cycles")

@@ -9,6 +9,9 @@
 - HOLD: every ROBOT_STATE is answered with a PD hold of the posture at entry, plus damping.
 - DAMPING: every ROBOT_STATE is answered with a damping command.
 - DISARMED: damping (or nothing while the node still finds out what is on the bus).
+- A fault (`fault`: an exception in the core, a second publisher on a state channel) is DAMPING
+  with its reason, latched for a conflict; a confirmed restart of the robot's clock
+  (`robot_restarted`) is DAMPING until the new stream re-arms a fresh core.
 
 Staleness is measured in robot time, lag = latest ROBOT_STATE utime − utime of the newest
 usable state (so it is exact in lockstep, where the sim keeps stepping on its own timeout when
@@ -65,6 +68,12 @@ class SafetyConfig:
     # and 0.17 s; a fresh core (it starts standing) fell after 0.054 and 0.12 s outages, and
     # after ~0.23 s both fall (a held walking robot topples).
     keep_core_time: float = 0.2
+    # On a lockstep sim a safe-mode answer waits this long (wall), for at most lockstep_pause of
+    # an outage: the sim then advances ~1/delay ticks a second, so a restarting estimator (1-3 s
+    # of wall time) costs ~50 ms of held robot instead of seconds, and the robot is still up
+    # when it is back. Below the sim's lockstep.tick_wait (0.05 s), so every tick is answered.
+    lockstep_answer_delay: float = 0.03  # s wall
+    lockstep_pause: float = 5.0  # s wall
     # Fall: base origin below this fraction of the standing base height above the lower foot, or
     # the base z axis tilted beyond max_tilt_deg (walking stays within ~10°).
     fall_height_fraction: float = 0.65
@@ -89,6 +98,8 @@ class SafetyConfig:
               "must be in [0, stale_robot_time) s")
         check(0.0 <= self.keep_core_time <= 10.0, "safety.keep_core_time",  # in effect at most hold_time
               "must be in [0, 10] s")
+        check(0.0 <= self.lockstep_answer_delay <= 1.0, "safety.lockstep_answer_delay", "must be in [0, 1] s")
+        check(0.0 <= self.lockstep_pause <= 600.0, "safety.lockstep_pause", "must be in [0, 600] s")
         check(0.0 < self.fall_height_fraction < 1.0, "safety.fall_height_fraction", "must be in (0, 1)")
         check(0.0 < self.fall_max_tilt_deg <= 180.0, "safety.fall_max_tilt_deg", "must be in (0, 180]")
         check(self.hold_kp_per_torque_limit >= 0.0, "safety.hold_kp_per_torque_limit", "must be >= 0")
@@ -131,13 +142,24 @@ class SafetyMachine:
     # --- inputs ---------------------------------------------------------------------------------
 
     def observe_robot_state(self, utime: int) -> None:
-        """The robot's clock. Going backwards (a driver or sim restart) holds until new states come."""
-        went_back = self.robot_utime is not None and utime < self.robot_utime
+        """The robot's clock (monotonic: the node's stream gate drops older states)."""
         self.robot_utime = int(utime)
-        if went_back:
-            self.acted_utime = None
-            if self.state is SafetyState.ARMED:
-                self._enter_hold("robot clock went backwards (driver restart?)")
+
+    def robot_restarted(self, utime: int, reason: str) -> None:
+        """The robot's clock restarted (a new, confirmed stream): whatever the core knew is void.
+        ARMED, HOLD or DAMPING go to DAMPING (unlatched: the new stream re-arms with a fresh core,
+        which starts from what it then measures); a latched fall stays latched."""
+        self.robot_utime, self.acted_utime = int(utime), None
+        if self.state is not SafetyState.DISARMED and not self.latched:
+            self._enter(SafetyState.DAMPING, f"robot restarted: {reason}")
+
+    def fault(self, reason: str, latch: bool = False) -> None:
+        """Damping now for `reason` (a core exception, a second publisher...). Unlatched, the next
+        usable state re-arms with a fresh core; latched, only an ARM (or disarm) ends it."""
+        if self.state is SafetyState.DISARMED or (self.latched and not latch):
+            return
+        self.latched = self.latched or latch
+        self._enter(SafetyState.DAMPING, reason)
 
     def arm(self, wall: float, reason: str, reinit: bool = True) -> None:
         """Arm (the caller has run the checks). Clears a latched fall; the core starts afresh

@@ -54,13 +54,15 @@ def main(args: argparse.Namespace) -> int:
     from estimator.core import Estimator
     from quickster_hil.model import load_model
 
-    estimator = Estimator(config, load_model(args.model))
+    robot = load_model(args.model)
+    estimator = Estimator(config, robot)
     if args.replay:
         return _replay(args, estimator)
     from estimator.node import run
     from quickster_hil.bus import Bus
+    from quickster_hil.validate import JointLimits
 
-    return run(Bus(args.lcm_url), estimator, args.duration, config.watchdog)
+    return run(Bus(args.lcm_url), estimator, args.duration, config.watchdog, JointLimits.of(robot))
 
 
 def _replay(args: argparse.Namespace, estimator) -> int:

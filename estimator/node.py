@@ -1,11 +1,15 @@
-"""The estimator's LCM node: ROBOT_STATE (validated) -> watchdog -> core -> STATE_ESTIMATE.
+"""The estimator's LCM node: ROBOT_STATE (validated, one stream) -> watchdog -> core -> STATE_ESTIMATE.
 
 Thin by design: the filter is estimator/core.py, the freshness and consistency checks are
 estimator/watchdog.py. The node owns what needs a clock or a socket: message validation
-(quickster_hil.validate, bad messages are counted and dropped by the bus), the tick time, the
-watchdog's verdicts (an inconsistent sample is answered with valid=false and the reason in
-`status`; while ROBOT_STATE is stale the last estimate is re-published with valid=false on a
-timer), heartbeats at 10 Hz with channel counts, and clean SIGINT/SIGTERM shutdown.
+(quickster_hil.validate and the robot's joint limits; bad messages are counted and dropped by
+the bus), the stream gate (quickster_hil.streams: only newer states of one publisher are
+filtered; a repeated tick is answered with the previous estimate; a restarted clock is filtered
+from a reset once its new stream is confirmed; a second live publisher is counted and named in
+the heartbeat), the tick time, the watchdog's verdicts (an inconsistent sample is answered with
+valid=false and the reason in `status`; while ROBOT_STATE is stale the last estimate is
+re-published with valid=false on a timer), heartbeats at 10 Hz with channel counts, and clean
+SIGINT/SIGTERM shutdown. No exception ends the loop: it is logged, counted and the loop goes on.
 """
 
 from __future__ import annotations
@@ -19,7 +23,10 @@ from estimator.core import BadInput, Estimator
 from estimator.watchdog import SensorWatchdog, WatchdogConfig
 from quickster_hil import channels
 from quickster_hil.bus import Bus, Heartbeat
-from quickster_hil.validate import make_robot_state
+from quickster_hil.fault_log import FaultLog
+from quickster_hil.integrity import describe_publisher
+from quickster_hil.streams import StreamGate
+from quickster_hil.validate import JointLimits, make_robot_state
 
 MAX_MESSAGES_PER_WAKE = 50  # handled before the loop looks at heartbeats, timers and signals again
 WAIT_S = 0.01  # s, longest sleep between loop iterations (the stale timer's resolution)
@@ -39,16 +46,20 @@ def invalid_copy(estimate, utime: int, reason: str) -> lcmtypes.state_estimate_t
 class EstimatorNode:
     """Subscribes ROBOT_STATE on `bus`, answers each good one with STATE_ESTIMATE."""
 
-    def __init__(self, bus: Bus, estimator: Estimator, watchdog: WatchdogConfig = WatchdogConfig()):
+    def __init__(self, bus: Bus, estimator: Estimator, watchdog: WatchdogConfig = WatchdogConfig(),
+                 limits: JointLimits | None = None):
         self.bus, self.estimator = bus, estimator
         self.watchdog = SensorWatchdog(watchdog)
-        self.validate_robot_state = make_robot_state(estimator.joint_names)
+        self.validate_robot_state = make_robot_state(estimator.joint_names, limits)
         self.last_utime = 0
         self.last_estimate: lcmtypes.state_estimate_t | None = None
         self.published = self.invalid_published = 0
         self.next_stale_publish = 0.0
         self._t_received = 0.0
-        bus.subscribe(channels.ROBOT_STATE, self.on_robot_state, validate=self._validate)
+        self.stream = StreamGate()
+        self.faults = FaultLog("[estimator]")
+        bus.subscribe(channels.ROBOT_STATE, self.on_robot_state, validate=self._validate, gate=self.stream,
+                      on_repeat=self.on_robot_state, plausible=limits.jump if limits is not None else None)
 
     def _validate(self, msg) -> None:
         """Runs right after decoding: the tick time starts here."""
@@ -93,6 +104,9 @@ class EstimatorNode:
         return reason
 
     def heartbeat_status(self, stale: str) -> str:
+        conflict = self.stream.conflict
+        if conflict is not None:
+            return f"second ROBOT_STATE publisher: {describe_publisher(conflict.publisher_id)} (ignored)"
         if stale:
             return stale
         return "ok" if self.published else "waiting"
@@ -108,18 +122,23 @@ class EstimatorNode:
 
 
 def run(bus: Bus, estimator: Estimator, duration_s: float | None = None,
-        watchdog: WatchdogConfig = WatchdogConfig()) -> int:
+        watchdog: WatchdogConfig = WatchdogConfig(), limits: JointLimits | None = None) -> int:
     """Serve until SIGINT/SIGTERM (or duration_s of wall time); a final heartbeat on exit."""
-    node = EstimatorNode(bus, estimator, watchdog)
+    node = EstimatorNode(bus, estimator, watchdog, limits)
     heartbeat = Heartbeat(bus, "estimator")
     stop = {"now": False}
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.update(now=True))
     deadline = None if duration_s is None else time.monotonic() + duration_s
     log(f"listening on {bus.url}")
+    stale = ""
     while not stop["now"] and (deadline is None or time.monotonic() < deadline):
-        node.spin_once(WAIT_S)
-        stale = node.check_stale(time.monotonic())
+        try:
+            node.spin_once(WAIT_S)
+            stale = node.check_stale(time.monotonic())
+        except Exception as exc:  # noqa: BLE001 - no exception ends the estimator's loop
+            node.faults.record(exc, "the loop", time.monotonic())
+        heartbeat.faults = node.faults.count
         heartbeat.maybe_send(node.last_utime, node.heartbeat_status(stale))
     heartbeat.maybe_send(node.last_utime, "exiting", force=True)
     d, w = estimator.diagnostics, node.watchdog.counts

@@ -15,26 +15,35 @@ class controller_arm_t(object):
     `quickster-hil controller --lcm-url URL --request arm|disarm`.
     """
 
-    __slots__ = ["utime", "requester", "action"]
+    __slots__ = ["utime", "publisher_id", "seq", "requester", "action", "crc32"]
 
-    __typenames__ = ["int64_t", "string", "int8_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "string", "int8_t", "int32_t"]
 
-    __dimensions__ = [None, None, None]
+    __dimensions__ = [None, None, None, None, None, None]
 
     ACTION_DISARM = 0
-    """
-    who asks (e.g. "user@host"), printed and logged by the controller
-    Last on purpose: a truncated message then never decodes (a cut string would).
-    """
+    """ who asks (e.g. "user@host"), printed and logged by the controller """
     ACTION_ARM = 1
     """ damping now, until the next ARM """
 
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.requester = ""
+        self.publisher_id = 0
         """
         us, sender's monotonic clock when sent (informational)
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.requester = ""
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: string
         """
 
@@ -42,6 +51,13 @@ class controller_arm_t(object):
         """
         arm once the checks pass
         LCM Type: int8_t
+        """
+
+        self.crc32 = 0
+        """
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
         """
 
 
@@ -52,12 +68,12 @@ class controller_arm_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">q", self.utime))
+        buf.write(struct.pack(">qqq", self.utime, self.publisher_id, self.seq))
         __requester_encoded = self.requester.encode('utf-8')
         buf.write(struct.pack('>I', len(__requester_encoded)+1))
         buf.write(__requester_encoded)
         buf.write(b"\0")
-        buf.write(struct.pack(">b", self.action))
+        buf.write(struct.pack(">bi", self.action, self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -72,16 +88,16 @@ class controller_arm_t(object):
     @staticmethod
     def _decode_one(buf):
         self = controller_arm_t()
-        self.utime = struct.unpack(">q", buf.read(8))[0]
+        self.utime, self.publisher_id, self.seq = struct.unpack(">qqq", buf.read(24))
         __requester_len = struct.unpack('>I', buf.read(4))[0]
         self.requester = buf.read(__requester_len)[:-1].decode('utf-8', 'replace')
-        self.action = struct.unpack(">b", buf.read(1))[0]
+        self.action, self.crc32 = struct.unpack(">bi", buf.read(5))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if controller_arm_t in parents: return 0
-        tmphash = (0xebaaf9721a27059f) & 0xffffffffffffffff
+        tmphash = (0xb31910e971b13754) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

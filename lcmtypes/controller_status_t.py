@@ -10,18 +10,30 @@ import struct
 class controller_status_t(object):
     """ CONTROLLER_STATUS: everything needed to understand one controller tick. """
 
-    __slots__ = ["utime", "tick", "state_source", "safety_state", "message", "fsm_state", "support_side", "step_count", "time_in_state", "step_duration", "alip_x", "alip_y", "alip_L_x", "alip_L_y", "alip_predicted", "pendulum_base_in_world", "touchdown_desired_in_world", "swing_foot_desired_in_world", "leg_length_phase", "leg_length", "leg_length_desired_accel", "cop_desired_in_world", "cop_measured_in_world", "com_position_in_world", "com_velocity_in_world", "velocity_command", "qp_status", "qp_iterations", "qp_solve_time_ms", "tick_time_ms", "num_channels", "channel", "received", "decode_errors"]
+    __slots__ = ["utime", "publisher_id", "seq", "tick", "state_source", "safety_state", "message", "fsm_state", "support_side", "step_count", "time_in_state", "step_duration", "alip_x", "alip_y", "alip_L_x", "alip_L_y", "alip_predicted", "pendulum_base_in_world", "touchdown_desired_in_world", "swing_foot_desired_in_world", "leg_length_phase", "leg_length", "leg_length_desired_accel", "cop_desired_in_world", "cop_measured_in_world", "com_position_in_world", "com_velocity_in_world", "velocity_command", "qp_status", "qp_iterations", "qp_solve_time_ms", "tick_time_ms", "core_faults", "num_channels", "channel", "received", "decode_errors", "crc32"]
 
-    __typenames__ = ["int64_t", "int32_t", "string", "string", "string", "string", "int8_t", "int32_t", "double", "double", "double", "double", "double", "double", "double", "double", "double", "double", "string", "double", "double", "double", "double", "double", "double", "double", "int8_t", "int32_t", "double", "double", "int32_t", "string", "int32_t", "int32_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int32_t", "string", "string", "string", "string", "int8_t", "int32_t", "double", "double", "double", "double", "double", "double", "double", "double", "double", "double", "string", "double", "double", "double", "double", "double", "double", "double", "int8_t", "int32_t", "double", "double", "int32_t", "int32_t", "string", "int32_t", "int32_t", "int32_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, [4], [3], [3], [3], None, None, None, [3], [3], [3], [3], [3], None, None, None, None, None, ["num_channels"], ["num_channels"], ["num_channels"]]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, [4], [3], [3], [3], None, None, None, [3], [3], [3], [3], [3], None, None, None, None, None, None, ["num_channels"], ["num_channels"], ["num_channels"], None]
 
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.tick = 0
+        self.publisher_id = 0
         """
         us, utime of the state this tick answered
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.tick = 0
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: int32_t
         """
 
@@ -186,9 +198,15 @@ class controller_status_t(object):
         LCM Type: double
         """
 
-        self.num_channels = 0
+        self.core_faults = 0
         """
         ms, state decoded to command encoded
+        LCM Type: int32_t
+        """
+
+        self.num_channels = 0
+        """
+        exceptions caught in the core so far (each: damping, a fresh core)
         Messages received and dropped as malformed, per subscribed channel.
         LCM Type: int32_t
         """
@@ -199,6 +217,13 @@ class controller_status_t(object):
         """ LCM Type: int32_t[num_channels] """
         self.decode_errors = []
         """ LCM Type: int32_t[num_channels] """
+        self.crc32 = 0
+        """
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -207,7 +232,7 @@ class controller_status_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qi", self.utime, self.tick))
+        buf.write(struct.pack(">qqqi", self.utime, self.publisher_id, self.seq, self.tick))
         __state_source_encoded = self.state_source.encode('utf-8')
         buf.write(struct.pack('>I', len(__state_source_encoded)+1))
         buf.write(__state_source_encoded)
@@ -239,7 +264,7 @@ class controller_status_t(object):
         buf.write(struct.pack('>3d', *self.com_position_in_world[:3]))
         buf.write(struct.pack('>3d', *self.com_velocity_in_world[:3]))
         buf.write(struct.pack('>3d', *self.velocity_command[:3]))
-        buf.write(struct.pack(">biddi", self.qp_status, self.qp_iterations, self.qp_solve_time_ms, self.tick_time_ms, self.num_channels))
+        buf.write(struct.pack(">biddii", self.qp_status, self.qp_iterations, self.qp_solve_time_ms, self.tick_time_ms, self.core_faults, self.num_channels))
         for i0 in range(self.num_channels):
             __channel_encoded = self.channel[i0].encode('utf-8')
             buf.write(struct.pack('>I', len(__channel_encoded)+1))
@@ -247,6 +272,7 @@ class controller_status_t(object):
             buf.write(b"\0")
         buf.write(struct.pack('>%di' % self.num_channels, *self.received[:self.num_channels]))
         buf.write(struct.pack('>%di' % self.num_channels, *self.decode_errors[:self.num_channels]))
+        buf.write(struct.pack(">i", self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -261,7 +287,7 @@ class controller_status_t(object):
     @staticmethod
     def _decode_one(buf):
         self = controller_status_t()
-        self.utime, self.tick = struct.unpack(">qi", buf.read(12))
+        self.utime, self.publisher_id, self.seq, self.tick = struct.unpack(">qqqi", buf.read(28))
         __state_source_len = struct.unpack('>I', buf.read(4))[0]
         self.state_source = buf.read(__state_source_len)[:-1].decode('utf-8', 'replace')
         __safety_state_len = struct.unpack('>I', buf.read(4))[0]
@@ -283,19 +309,20 @@ class controller_status_t(object):
         self.com_position_in_world = struct.unpack('>3d', buf.read(24))
         self.com_velocity_in_world = struct.unpack('>3d', buf.read(24))
         self.velocity_command = struct.unpack('>3d', buf.read(24))
-        self.qp_status, self.qp_iterations, self.qp_solve_time_ms, self.tick_time_ms, self.num_channels = struct.unpack(">biddi", buf.read(25))
+        self.qp_status, self.qp_iterations, self.qp_solve_time_ms, self.tick_time_ms, self.core_faults, self.num_channels = struct.unpack(">biddii", buf.read(29))
         self.channel = []
         for i0 in range(self.num_channels):
             __channel_len = struct.unpack('>I', buf.read(4))[0]
             self.channel.append(buf.read(__channel_len)[:-1].decode('utf-8', 'replace'))
         self.received = struct.unpack('>%di' % self.num_channels, buf.read(self.num_channels * 4))
         self.decode_errors = struct.unpack('>%di' % self.num_channels, buf.read(self.num_channels * 4))
+        self.crc32 = struct.unpack(">i", buf.read(4))[0]
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if controller_status_t in parents: return 0
-        tmphash = (0xc83e84ca04a3dbb6) & 0xffffffffffffffff
+        tmphash = (0xeeca384c39a5077b) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -10,18 +10,30 @@ import struct
 class heartbeat_t(object):
     """ HEARTBEAT: every process publishes one at a few Hz so the launcher can tell it is alive. """
 
-    __slots__ = ["utime", "wall_utime", "process", "pid", "seq", "status", "num_channels", "channel", "received", "decode_errors"]
+    __slots__ = ["utime", "publisher_id", "seq", "wall_utime", "process", "pid", "status", "num_channels", "channel", "received", "decode_errors", "num_rejections", "rejection_channel", "rejection_reason", "rejection_count", "faults", "crc32"]
 
-    __typenames__ = ["int64_t", "int64_t", "string", "int32_t", "int64_t", "string", "int32_t", "string", "int32_t", "int32_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "string", "int32_t", "string", "int32_t", "string", "int32_t", "int32_t", "int32_t", "string", "string", "int32_t", "int32_t", "int32_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, ["num_channels"], ["num_channels"], ["num_channels"]]
+    __dimensions__ = [None, None, None, None, None, None, None, None, ["num_channels"], ["num_channels"], ["num_channels"], None, ["num_rejections"], ["num_rejections"], ["num_rejections"], None, None]
 
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.wall_utime = 0
+        self.publisher_id = 0
         """
         us, the process's own latest message time (sim time in sim)
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.wall_utime = 0
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: int64_t
         """
 
@@ -37,8 +49,6 @@ class heartbeat_t(object):
         LCM Type: int32_t
         """
 
-        self.seq = 0
-        """ LCM Type: int64_t """
         self.status = ""
         """ LCM Type: string """
         self.num_channels = 0
@@ -53,6 +63,30 @@ class heartbeat_t(object):
         """ LCM Type: int32_t[num_channels] """
         self.decode_errors = []
         """ LCM Type: int32_t[num_channels] """
+        self.num_rejections = 0
+        """
+        dropped as malformed, corrupted (CRC) or invalid
+        Messages dropped, per channel and reason (README "Rejected messages"): malformed, crc,
+        invalid, unsigned, replay, stale, foreign, pending, implausible; repeats are counted too.
+        LCM Type: int32_t
+        """
+
+        self.rejection_channel = []
+        """ LCM Type: string[num_rejections] """
+        self.rejection_reason = []
+        """ LCM Type: string[num_rejections] """
+        self.rejection_count = []
+        """ LCM Type: int32_t[num_rejections] """
+        self.faults = 0
+        """ LCM Type: int32_t """
+        self.crc32 = 0
+        """
+        exceptions caught in the process's loop (it went on safely)
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -61,12 +95,12 @@ class heartbeat_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qq", self.utime, self.wall_utime))
+        buf.write(struct.pack(">qqqq", self.utime, self.publisher_id, self.seq, self.wall_utime))
         __process_encoded = self.process.encode('utf-8')
         buf.write(struct.pack('>I', len(__process_encoded)+1))
         buf.write(__process_encoded)
         buf.write(b"\0")
-        buf.write(struct.pack(">iq", self.pid, self.seq))
+        buf.write(struct.pack(">i", self.pid))
         __status_encoded = self.status.encode('utf-8')
         buf.write(struct.pack('>I', len(__status_encoded)+1))
         buf.write(__status_encoded)
@@ -79,6 +113,19 @@ class heartbeat_t(object):
             buf.write(b"\0")
         buf.write(struct.pack('>%di' % self.num_channels, *self.received[:self.num_channels]))
         buf.write(struct.pack('>%di' % self.num_channels, *self.decode_errors[:self.num_channels]))
+        buf.write(struct.pack(">i", self.num_rejections))
+        for i0 in range(self.num_rejections):
+            __rejection_channel_encoded = self.rejection_channel[i0].encode('utf-8')
+            buf.write(struct.pack('>I', len(__rejection_channel_encoded)+1))
+            buf.write(__rejection_channel_encoded)
+            buf.write(b"\0")
+        for i0 in range(self.num_rejections):
+            __rejection_reason_encoded = self.rejection_reason[i0].encode('utf-8')
+            buf.write(struct.pack('>I', len(__rejection_reason_encoded)+1))
+            buf.write(__rejection_reason_encoded)
+            buf.write(b"\0")
+        buf.write(struct.pack('>%di' % self.num_rejections, *self.rejection_count[:self.num_rejections]))
+        buf.write(struct.pack(">ii", self.faults, self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -93,10 +140,10 @@ class heartbeat_t(object):
     @staticmethod
     def _decode_one(buf):
         self = heartbeat_t()
-        self.utime, self.wall_utime = struct.unpack(">qq", buf.read(16))
+        self.utime, self.publisher_id, self.seq, self.wall_utime = struct.unpack(">qqqq", buf.read(32))
         __process_len = struct.unpack('>I', buf.read(4))[0]
         self.process = buf.read(__process_len)[:-1].decode('utf-8', 'replace')
-        self.pid, self.seq = struct.unpack(">iq", buf.read(12))
+        self.pid = struct.unpack(">i", buf.read(4))[0]
         __status_len = struct.unpack('>I', buf.read(4))[0]
         self.status = buf.read(__status_len)[:-1].decode('utf-8', 'replace')
         self.num_channels = struct.unpack(">i", buf.read(4))[0]
@@ -106,12 +153,23 @@ class heartbeat_t(object):
             self.channel.append(buf.read(__channel_len)[:-1].decode('utf-8', 'replace'))
         self.received = struct.unpack('>%di' % self.num_channels, buf.read(self.num_channels * 4))
         self.decode_errors = struct.unpack('>%di' % self.num_channels, buf.read(self.num_channels * 4))
+        self.num_rejections = struct.unpack(">i", buf.read(4))[0]
+        self.rejection_channel = []
+        for i0 in range(self.num_rejections):
+            __rejection_channel_len = struct.unpack('>I', buf.read(4))[0]
+            self.rejection_channel.append(buf.read(__rejection_channel_len)[:-1].decode('utf-8', 'replace'))
+        self.rejection_reason = []
+        for i0 in range(self.num_rejections):
+            __rejection_reason_len = struct.unpack('>I', buf.read(4))[0]
+            self.rejection_reason.append(buf.read(__rejection_reason_len)[:-1].decode('utf-8', 'replace'))
+        self.rejection_count = struct.unpack('>%di' % self.num_rejections, buf.read(self.num_rejections * 4))
+        self.faults, self.crc32 = struct.unpack(">ii", buf.read(8))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if heartbeat_t in parents: return 0
-        tmphash = (0x53cc59da158b0e81) & 0xffffffffffffffff
+        tmphash = (0x8424bd9bfdefaf0f) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

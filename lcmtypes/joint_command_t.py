@@ -13,11 +13,11 @@ class joint_command_t(object):
     tau = tau_ff + kp (q_des - q) + kd (qd_des - qd), clamped to the joint's limit by the driver.
     """
 
-    __slots__ = ["utime", "state_utime", "mode", "num_joints", "joint_name", "tau_ff", "q_des", "qd_des", "kp", "kd"]
+    __slots__ = ["utime", "publisher_id", "seq", "state_utime", "mode", "num_joints", "joint_name", "tau_ff", "q_des", "qd_des", "kp", "kd", "crc32"]
 
-    __typenames__ = ["int64_t", "int64_t", "int8_t", "int32_t", "string", "double", "double", "double", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "int32_t", "string", "double", "double", "double", "double", "double", "int32_t"]
 
-    __dimensions__ = [None, None, None, None, ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"]]
+    __dimensions__ = [None, None, None, None, None, None, ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], None]
 
     MODE_TORQUE = 0
     """ us, utime of the state this command answers (lockstep key) """
@@ -27,9 +27,21 @@ class joint_command_t(object):
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.state_utime = 0
+        self.publisher_id = 0
         """
         us, when the command was produced (controller clock)
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.state_utime = 0
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: int64_t
         """
 
@@ -69,6 +81,14 @@ class joint_command_t(object):
         LCM Type: double[num_joints]
         """
 
+        self.crc32 = 0
+        """
+        N m s / rad
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -77,7 +97,7 @@ class joint_command_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qqbi", self.utime, self.state_utime, self.mode, self.num_joints))
+        buf.write(struct.pack(">qqqqbi", self.utime, self.publisher_id, self.seq, self.state_utime, self.mode, self.num_joints))
         for i0 in range(self.num_joints):
             __joint_name_encoded = self.joint_name[i0].encode('utf-8')
             buf.write(struct.pack('>I', len(__joint_name_encoded)+1))
@@ -88,6 +108,7 @@ class joint_command_t(object):
         buf.write(struct.pack('>%dd' % self.num_joints, *self.qd_des[:self.num_joints]))
         buf.write(struct.pack('>%dd' % self.num_joints, *self.kp[:self.num_joints]))
         buf.write(struct.pack('>%dd' % self.num_joints, *self.kd[:self.num_joints]))
+        buf.write(struct.pack(">i", self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -102,7 +123,7 @@ class joint_command_t(object):
     @staticmethod
     def _decode_one(buf):
         self = joint_command_t()
-        self.utime, self.state_utime, self.mode, self.num_joints = struct.unpack(">qqbi", buf.read(21))
+        self.utime, self.publisher_id, self.seq, self.state_utime, self.mode, self.num_joints = struct.unpack(">qqqqbi", buf.read(37))
         self.joint_name = []
         for i0 in range(self.num_joints):
             __joint_name_len = struct.unpack('>I', buf.read(4))[0]
@@ -112,12 +133,13 @@ class joint_command_t(object):
         self.qd_des = struct.unpack('>%dd' % self.num_joints, buf.read(self.num_joints * 8))
         self.kp = struct.unpack('>%dd' % self.num_joints, buf.read(self.num_joints * 8))
         self.kd = struct.unpack('>%dd' % self.num_joints, buf.read(self.num_joints * 8))
+        self.crc32 = struct.unpack(">i", buf.read(4))[0]
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if joint_command_t in parents: return 0
-        tmphash = (0x775b4cf374449043) & 0xffffffffffffffff
+        tmphash = (0x90c905077b6b448e) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

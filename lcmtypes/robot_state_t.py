@@ -13,18 +13,30 @@ class robot_state_t(object):
     Published by the sim server or a real robot driver at the control rate.
     """
 
-    __slots__ = ["utime", "num_joints", "joint_name", "q", "qd", "tau_measured", "imu_quat_wxyz", "imu_gyro", "imu_accel", "wrench_left_in_sole", "wrench_right_in_sole"]
+    __slots__ = ["utime", "publisher_id", "seq", "num_joints", "joint_name", "q", "qd", "tau_measured", "imu_quat_wxyz", "imu_gyro", "imu_accel", "wrench_left_in_sole", "wrench_right_in_sole", "crc32"]
 
-    __typenames__ = ["int64_t", "int32_t", "string", "double", "double", "double", "double", "double", "double", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int32_t", "string", "double", "double", "double", "double", "double", "double", "double", "double", "int32_t"]
 
-    __dimensions__ = [None, None, ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], [4], [3], [3], [6], [6]]
+    __dimensions__ = [None, None, None, None, ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], [4], [3], [3], [6], [6], None]
 
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.num_joints = 0
+        self.publisher_id = 0
         """
         us; sim time in sim, monotonic clock on hardware
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.num_joints = 0
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: int32_t
         """
 
@@ -72,6 +84,13 @@ class robot_state_t(object):
 
         self.wrench_right_in_sole = [ 0.0 for dim0 in range(6) ]
         """ LCM Type: double[6] """
+        self.crc32 = 0
+        """
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -80,7 +99,7 @@ class robot_state_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qi", self.utime, self.num_joints))
+        buf.write(struct.pack(">qqqi", self.utime, self.publisher_id, self.seq, self.num_joints))
         for i0 in range(self.num_joints):
             __joint_name_encoded = self.joint_name[i0].encode('utf-8')
             buf.write(struct.pack('>I', len(__joint_name_encoded)+1))
@@ -94,6 +113,7 @@ class robot_state_t(object):
         buf.write(struct.pack('>3d', *self.imu_accel[:3]))
         buf.write(struct.pack('>6d', *self.wrench_left_in_sole[:6]))
         buf.write(struct.pack('>6d', *self.wrench_right_in_sole[:6]))
+        buf.write(struct.pack(">i", self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -108,7 +128,7 @@ class robot_state_t(object):
     @staticmethod
     def _decode_one(buf):
         self = robot_state_t()
-        self.utime, self.num_joints = struct.unpack(">qi", buf.read(12))
+        self.utime, self.publisher_id, self.seq, self.num_joints = struct.unpack(">qqqi", buf.read(28))
         self.joint_name = []
         for i0 in range(self.num_joints):
             __joint_name_len = struct.unpack('>I', buf.read(4))[0]
@@ -121,12 +141,13 @@ class robot_state_t(object):
         self.imu_accel = struct.unpack('>3d', buf.read(24))
         self.wrench_left_in_sole = struct.unpack('>6d', buf.read(48))
         self.wrench_right_in_sole = struct.unpack('>6d', buf.read(48))
+        self.crc32 = struct.unpack(">i", buf.read(4))[0]
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if robot_state_t in parents: return 0
-        tmphash = (0xfc74ccbef147614f) & 0xffffffffffffffff
+        tmphash = (0x904859798f2d343e) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -10,13 +10,14 @@ import struct
 class sim_disturbance_t(object):
     """ SIM_DISTURBANCE: ask the sim to push the robot, or to move the floor. """
 
-    __slots__ = ["utime", "kind", "body", "force_in_world", "torque_in_world", "duration", "terrain_height"]
+    __slots__ = ["utime", "publisher_id", "seq", "kind", "body", "force_in_world", "torque_in_world", "duration", "terrain_height", "crc32"]
 
-    __typenames__ = ["int64_t", "int8_t", "string", "double", "double", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int8_t", "string", "double", "double", "double", "double", "int32_t"]
 
-    __dimensions__ = [None, None, None, [3], [3], None, None]
+    __dimensions__ = [None, None, None, None, None, [3], [3], None, None, None]
 
     KIND_WRENCH = 0
+    """ per publisher and channel: +1 for every message sent """
     KIND_TERRAIN = 1
     """ apply force/torque at body origin for duration """
 
@@ -25,6 +26,14 @@ class sim_disturbance_t(object):
         """
         us, sim time at which to start; 0 or a time already past means at the next tick.
         Scheduling in sim time keeps lockstep runs deterministic.
+        LCM Type: int64_t
+        """
+
+        self.publisher_id = 0
+        """ LCM Type: int64_t """
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
         LCM Type: int64_t
         """
 
@@ -60,6 +69,14 @@ class sim_disturbance_t(object):
         LCM Type: double
         """
 
+        self.crc32 = 0
+        """
+        m, for KIND_TERRAIN
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -68,14 +85,14 @@ class sim_disturbance_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qb", self.utime, self.kind))
+        buf.write(struct.pack(">qqqb", self.utime, self.publisher_id, self.seq, self.kind))
         __body_encoded = self.body.encode('utf-8')
         buf.write(struct.pack('>I', len(__body_encoded)+1))
         buf.write(__body_encoded)
         buf.write(b"\0")
         buf.write(struct.pack('>3d', *self.force_in_world[:3]))
         buf.write(struct.pack('>3d', *self.torque_in_world[:3]))
-        buf.write(struct.pack(">dd", self.duration, self.terrain_height))
+        buf.write(struct.pack(">ddi", self.duration, self.terrain_height, self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -90,18 +107,18 @@ class sim_disturbance_t(object):
     @staticmethod
     def _decode_one(buf):
         self = sim_disturbance_t()
-        self.utime, self.kind = struct.unpack(">qb", buf.read(9))
+        self.utime, self.publisher_id, self.seq, self.kind = struct.unpack(">qqqb", buf.read(25))
         __body_len = struct.unpack('>I', buf.read(4))[0]
         self.body = buf.read(__body_len)[:-1].decode('utf-8', 'replace')
         self.force_in_world = struct.unpack('>3d', buf.read(24))
         self.torque_in_world = struct.unpack('>3d', buf.read(24))
-        self.duration, self.terrain_height = struct.unpack(">dd", buf.read(16))
+        self.duration, self.terrain_height, self.crc32 = struct.unpack(">ddi", buf.read(20))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if sim_disturbance_t in parents: return 0
-        tmphash = (0xe8adb81cd5e14627) & 0xffffffffffffffff
+        tmphash = (0xa8d7bcd25aad29e8) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

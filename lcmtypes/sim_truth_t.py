@@ -13,18 +13,30 @@ class sim_truth_t(object):
     "truth" state source may read it.
     """
 
-    __slots__ = ["utime", "base_position_in_world", "base_quat_wxyz", "base_velocity_in_world", "base_angular_velocity_in_base", "num_joints", "joint_name", "q", "qd", "com_position_in_world", "com_velocity_in_world", "foot_contact", "foot_position_in_world", "disturbance_body", "disturbance_force_in_world", "disturbance_torque_in_world", "terrain_height_offset"]
+    __slots__ = ["utime", "publisher_id", "seq", "base_position_in_world", "base_quat_wxyz", "base_velocity_in_world", "base_angular_velocity_in_base", "num_joints", "joint_name", "q", "qd", "com_position_in_world", "com_velocity_in_world", "foot_contact", "foot_position_in_world", "disturbance_body", "disturbance_force_in_world", "disturbance_torque_in_world", "terrain_height_offset", "lockstep", "crc32"]
 
-    __typenames__ = ["int64_t", "double", "double", "double", "double", "int32_t", "string", "double", "double", "double", "double", "boolean", "double", "string", "double", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "int32_t", "string", "double", "double", "double", "double", "boolean", "double", "string", "double", "double", "double", "boolean", "int32_t"]
 
-    __dimensions__ = [None, [3], [4], [3], [3], None, ["num_joints"], ["num_joints"], ["num_joints"], [3], [3], [2], [2, 3], None, [3], [3], None]
+    __dimensions__ = [None, None, None, [3], [4], [3], [3], None, ["num_joints"], ["num_joints"], ["num_joints"], [3], [3], [2], [2, 3], None, [3], [3], None, None, None]
 
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.base_position_in_world = [ 0.0 for dim0 in range(3) ]
+        self.publisher_id = 0
         """
         us, sim time
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.base_position_in_world = [ 0.0 for dim0 in range(3) ]
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: double[3]
         """
 
@@ -107,6 +119,20 @@ class sim_truth_t(object):
         LCM Type: double
         """
 
+        self.lockstep = False
+        """
+        m, height of the floor step under the robot (0 = flat)
+        LCM Type: boolean
+        """
+
+        self.crc32 = 0
+        """
+        true: the sim steps only once a JOINT_COMMAND answers (DESIGN §3)
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -115,7 +141,7 @@ class sim_truth_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">q", self.utime))
+        buf.write(struct.pack(">qqq", self.utime, self.publisher_id, self.seq))
         buf.write(struct.pack('>3d', *self.base_position_in_world[:3]))
         buf.write(struct.pack('>4d', *self.base_quat_wxyz[:4]))
         buf.write(struct.pack('>3d', *self.base_velocity_in_world[:3]))
@@ -139,7 +165,7 @@ class sim_truth_t(object):
         buf.write(b"\0")
         buf.write(struct.pack('>3d', *self.disturbance_force_in_world[:3]))
         buf.write(struct.pack('>3d', *self.disturbance_torque_in_world[:3]))
-        buf.write(struct.pack(">d", self.terrain_height_offset))
+        buf.write(struct.pack(">dbi", self.terrain_height_offset, self.lockstep, self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -154,7 +180,7 @@ class sim_truth_t(object):
     @staticmethod
     def _decode_one(buf):
         self = sim_truth_t()
-        self.utime = struct.unpack(">q", buf.read(8))[0]
+        self.utime, self.publisher_id, self.seq = struct.unpack(">qqq", buf.read(24))
         self.base_position_in_world = struct.unpack('>3d', buf.read(24))
         self.base_quat_wxyz = struct.unpack('>4d', buf.read(32))
         self.base_velocity_in_world = struct.unpack('>3d', buf.read(24))
@@ -177,12 +203,14 @@ class sim_truth_t(object):
         self.disturbance_force_in_world = struct.unpack('>3d', buf.read(24))
         self.disturbance_torque_in_world = struct.unpack('>3d', buf.read(24))
         self.terrain_height_offset = struct.unpack(">d", buf.read(8))[0]
+        self.lockstep = bool(struct.unpack('b', buf.read(1))[0])
+        self.crc32 = struct.unpack(">i", buf.read(4))[0]
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if sim_truth_t in parents: return 0
-        tmphash = (0x8893eff665a3294b) & 0xffffffffffffffff
+        tmphash = (0x7983c24447154321) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

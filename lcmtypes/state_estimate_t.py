@@ -13,18 +13,30 @@ class state_estimate_t(object):
     utime equals the utime of the ROBOT_STATE it was computed from.
     """
 
-    __slots__ = ["utime", "valid", "status", "base_position_in_world", "base_quat_wxyz", "base_velocity_in_world", "base_angular_velocity_in_base", "num_joints", "joint_name", "q", "qd", "foot_contact", "contact_probability", "foot_position_in_world", "num_states", "state_name", "covariance_diagonal", "tick_time_ms", "num_innovations", "innovation"]
+    __slots__ = ["utime", "publisher_id", "seq", "valid", "status", "base_position_in_world", "base_quat_wxyz", "base_velocity_in_world", "base_angular_velocity_in_base", "num_joints", "joint_name", "q", "qd", "foot_contact", "contact_probability", "foot_position_in_world", "num_states", "state_name", "covariance_diagonal", "tick_time_ms", "num_innovations", "innovation", "crc32"]
 
-    __typenames__ = ["int64_t", "boolean", "string", "double", "double", "double", "double", "int32_t", "string", "double", "double", "boolean", "double", "double", "int32_t", "string", "double", "double", "int32_t", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "boolean", "string", "double", "double", "double", "double", "int32_t", "string", "double", "double", "boolean", "double", "double", "int32_t", "string", "double", "double", "int32_t", "double", "int32_t"]
 
-    __dimensions__ = [None, None, None, [3], [4], [3], [3], None, ["num_joints"], ["num_joints"], ["num_joints"], [2], [2], [2, 3], None, ["num_states"], ["num_states"], None, None, ["num_innovations"]]
+    __dimensions__ = [None, None, None, None, None, [3], [4], [3], [3], None, ["num_joints"], ["num_joints"], ["num_joints"], [2], [2], [2, 3], None, ["num_states"], ["num_states"], None, None, ["num_innovations"], None]
 
     def __init__(self):
         self.utime = 0
         """ LCM Type: int64_t """
-        self.valid = False
+        self.publisher_id = 0
         """
         us
+        LCM Type: int64_t
+        """
+
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
+        self.valid = False
+        """
+        per publisher and channel: +1 for every message sent
         LCM Type: boolean
         """
 
@@ -110,6 +122,13 @@ class state_estimate_t(object):
 
         self.innovation = []
         """ LCM Type: double[num_innovations] """
+        self.crc32 = 0
+        """
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -118,7 +137,7 @@ class state_estimate_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qb", self.utime, self.valid))
+        buf.write(struct.pack(">qqqb", self.utime, self.publisher_id, self.seq, self.valid))
         __status_encoded = self.status.encode('utf-8')
         buf.write(struct.pack('>I', len(__status_encoded)+1))
         buf.write(__status_encoded)
@@ -148,6 +167,7 @@ class state_estimate_t(object):
         buf.write(struct.pack('>%dd' % self.num_states, *self.covariance_diagonal[:self.num_states]))
         buf.write(struct.pack(">di", self.tick_time_ms, self.num_innovations))
         buf.write(struct.pack('>%dd' % self.num_innovations, *self.innovation[:self.num_innovations]))
+        buf.write(struct.pack(">i", self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -162,7 +182,7 @@ class state_estimate_t(object):
     @staticmethod
     def _decode_one(buf):
         self = state_estimate_t()
-        self.utime = struct.unpack(">q", buf.read(8))[0]
+        self.utime, self.publisher_id, self.seq = struct.unpack(">qqq", buf.read(24))
         self.valid = bool(struct.unpack('b', buf.read(1))[0])
         __status_len = struct.unpack('>I', buf.read(4))[0]
         self.status = buf.read(__status_len)[:-1].decode('utf-8', 'replace')
@@ -190,12 +210,13 @@ class state_estimate_t(object):
         self.covariance_diagonal = struct.unpack('>%dd' % self.num_states, buf.read(self.num_states * 8))
         self.tick_time_ms, self.num_innovations = struct.unpack(">di", buf.read(12))
         self.innovation = struct.unpack('>%dd' % self.num_innovations, buf.read(self.num_innovations * 8))
+        self.crc32 = struct.unpack(">i", buf.read(4))[0]
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if state_estimate_t in parents: return 0
-        tmphash = (0x5232ffbf5c1b4c24) & 0xffffffffffffffff
+        tmphash = (0x260da9bf62334300) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -10,11 +10,11 @@ import struct
 class walking_command_t(object):
     """ WALKING_COMMAND: what the operator (or a scenario) asks of the controller. """
 
-    __slots__ = ["utime", "walk", "vx", "vy", "yaw_rate", "step_width", "com_offset_x", "com_offset_y", "pelvis_height_offset"]
+    __slots__ = ["utime", "publisher_id", "seq", "walk", "vx", "vy", "yaw_rate", "step_width", "com_offset_x", "com_offset_y", "pelvis_height_offset", "crc32"]
 
-    __typenames__ = ["int64_t", "boolean", "double", "double", "double", "double", "double", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "boolean", "double", "double", "double", "double", "double", "double", "double", "int32_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None]
 
     def __init__(self):
         self.utime = 0
@@ -24,8 +24,20 @@ class walking_command_t(object):
         LCM Type: int64_t
         """
 
+        self.publisher_id = 0
+        """ LCM Type: int64_t """
+        self.seq = 0
+        """
+        who sent it: nonzero, unique per publishing process (quickster_hil.integrity)
+        LCM Type: int64_t
+        """
+
         self.walk = False
-        """ LCM Type: boolean """
+        """
+        per publisher and channel: +1 for every message sent
+        LCM Type: boolean
+        """
+
         self.vx = 0.0
         """
         true: walk (start stepping); false: come to a stop and stand
@@ -69,6 +81,14 @@ class walking_command_t(object):
         LCM Type: double
         """
 
+        self.crc32 = 0
+        """
+        m, added to the nominal standing pelvis height
+        CRC-32 (zlib) of every byte before it, the 8-byte fingerprint included. Last on purpose: a
+        truncated or corrupted message fails it even where it would still decode.
+        LCM Type: int32_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -77,7 +97,7 @@ class walking_command_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qbddddddd", self.utime, self.walk, self.vx, self.vy, self.yaw_rate, self.step_width, self.com_offset_x, self.com_offset_y, self.pelvis_height_offset))
+        buf.write(struct.pack(">qqqbdddddddi", self.utime, self.publisher_id, self.seq, self.walk, self.vx, self.vy, self.yaw_rate, self.step_width, self.com_offset_x, self.com_offset_y, self.pelvis_height_offset, self.crc32))
 
     @staticmethod
     def decode(data: bytes):
@@ -92,15 +112,15 @@ class walking_command_t(object):
     @staticmethod
     def _decode_one(buf):
         self = walking_command_t()
-        self.utime = struct.unpack(">q", buf.read(8))[0]
+        self.utime, self.publisher_id, self.seq = struct.unpack(">qqq", buf.read(24))
         self.walk = bool(struct.unpack('b', buf.read(1))[0])
-        self.vx, self.vy, self.yaw_rate, self.step_width, self.com_offset_x, self.com_offset_y, self.pelvis_height_offset = struct.unpack(">ddddddd", buf.read(56))
+        self.vx, self.vy, self.yaw_rate, self.step_width, self.com_offset_x, self.com_offset_y, self.pelvis_height_offset, self.crc32 = struct.unpack(">dddddddi", buf.read(60))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if walking_command_t in parents: return 0
-        tmphash = (0xf5ceb2d8e002f2c3) & 0xffffffffffffffff
+        tmphash = (0x15bb3496b5eba504) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

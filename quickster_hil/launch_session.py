@@ -8,9 +8,10 @@ from pathlib import Path
 from typing import Callable
 
 from quickster_hil.bus import Bus
+from quickster_hil.bus_probe import describe_traffic, heartbeat_rejections, listen
 from quickster_hil.liveness import Liveness
 from quickster_hil.monitor import FallCriteria, Monitor
-from quickster_hil.progress_line import ProgressLine
+from quickster_hil.progress_line import ProgressLine, Warnings
 from quickster_hil.process_plan import RunOptions
 from quickster_hil.processes import (Child, ProcessSpec, RunFailed, StartupTimeout, crash_of, describe_exit,
                                      first_crash, first_crashed_child, has_udp_socket, lcm_port,
@@ -25,6 +26,10 @@ MAX_MESSAGES_PER_PUMP = 5000  # bound one pump so the loop still checks children
 # only observes, and its wake-ups took CPU from the sim, estimator and controller in real time
 # (measured at 500 Hz on 2 cores: launcher 18 % of a core before, see the README's real-time notes).
 PLAY_PERIOD_S = 0.01
+# s without a heartbeat before the recorder is reported silent: it converts at niceness +10 by
+# design, so on a busy machine its 10 Hz heartbeats come seconds late without anything wrong
+RECORDER_SILENCE_S = 10.0
+CONFLICT_GRACE_S = 2.0  # s wall a run goes on after a stranger joined its bus (its reaction is recorded)
 
 
 class Interrupted(Exception):
@@ -47,7 +52,8 @@ class Session:
     def __init__(self, scenario: Scenario, options: RunOptions, out_dir: Path, plan: list[ProcessSpec]):
         self.scenario, self.options, self.out_dir, self.plan = scenario, options, out_dir, plan
         robot = load_robot(options.model).config
-        self.bus = Bus(options.lcm_url)
+        self.warnings = Warnings()
+        self.bus = Bus(options.lcm_url, log_errors=self.warnings.warn)
         self.fall = FallCriteria.for_robot(robot.standing_base_height, options.fall_height_m)
         self.monitor = Monitor(self.bus, self.fall, scenario.duration_s, options.fall_grace_s)
         self.children: list[Child] = []
@@ -55,8 +61,10 @@ class Session:
         self.progress_stream = None  # a terminal to draw the progress line on, or None
         self.started_wall = time.monotonic()
         self.ready_wall: float | None = None
-        self.liveness = Liveness(options.heartbeat_timeout_s, self.started_wall)
+        self.liveness = Liveness(options.heartbeat_timeout_s, self.started_wall, warn=self.warnings.warn,
+                                 limits={"recorder": max(options.heartbeat_timeout_s, RECORDER_SILENCE_S)})
         self.restarts: dict[str, int] = {}
+        self.stranger_wall: float | None = None  # s wall, when a stranger was first heard
 
     def interrupt(self) -> None:
         self.interrupts += 1
@@ -79,19 +87,40 @@ class Session:
 
     # --- start-up ---------------------------------------------------------------------------
 
+    def probe(self, seconds: float) -> None:
+        """Listen before starting anything; traffic already on the bus raises BusConflict."""
+        seen = listen(self.bus, seconds)
+        if seen:
+            raise BusConflict(f"the bus {self.options.lcm_url} is in use, nothing was started: "
+                              f"{describe_traffic(seen)}; stop those processes or pick another "
+                              f"--lcm-url (or leave it out: a run gets a private bus of its own)")
+
     def start(self) -> None:
         """Start the plan stage by stage; each stage must be ready before the next starts."""
         for stage in sorted({spec.stage for spec in self.plan}):
             started = [Child(spec, self.out_dir / "logs") for spec in self.plan if spec.stage == stage]
             self.children += started
+            self.monitor.our_pids.update(c.pid for c in started)
             self._wait_ready(started)
-        ours = {c.name: c.pid for c in self.children}
-        strangers = self.monitor.strangers(ours)
-        if strangers:
-            who = ", ".join(f"{name} (pid {pid})" for name, pid in strangers)
+        self._check_strangers()
+        self.ready_wall = time.monotonic()
+
+    def _check_strangers(self, grace_s: float = 0.0) -> None:
+        """A process this launcher did not start is on the bus: the run fails, after grace_s of
+        wall time in which the stack's own reaction (the controller damps) is recorded."""
+        strangers = self.monitor.strangers()
+        if not strangers:
+            return
+        who = ", ".join(f"{name} (pid {pid})" for name, pid in strangers)
+        now = time.monotonic()
+        if self.stranger_wall is None:
+            self.stranger_wall = now
+            if grace_s > 0:
+                self.warnings.warn("bus conflict", f"[launcher] WARNING: processes this launcher did not start "
+                                                   f"joined {self.options.lcm_url}: {who}; ending the run")
+        if now - self.stranger_wall >= grace_s:
             raise BusConflict(f"processes this launcher did not start are on {self.options.lcm_url}: {who}; "
                               "stop them or use another --lcm-url", strangers[0][0])
-        self.ready_wall = time.monotonic()
 
     def _ready(self, child: Child) -> bool:
         if child.spec.ready == "lcm_socket":
@@ -129,6 +158,7 @@ class Session:
             raise crash_of(child)
         fresh = Child(child.spec, self.out_dir / "logs", append=True)
         self.children[self.children.index(child)] = fresh
+        self.monitor.our_pids.add(fresh.pid)
         self.restarts[child.name] = count + 1
         self.liveness.restarted(time.monotonic(), t, fresh.name, fresh.pid, count + 1, self.options.max_restarts)
 
@@ -138,6 +168,7 @@ class Session:
         Afterwards the monitor keeps nothing newer (shutdown is not part of the scenario)."""
         m = self.monitor
         progress = ProgressLine(m, self.scenario.duration_s, self.progress_stream) if self.progress_stream else None
+        self.warnings.progress = progress
         wake = time.monotonic()
         try:
             while not m.finished:
@@ -155,8 +186,10 @@ class Session:
             m.freeze()
             if progress:
                 progress.finish()
+            self.warnings.progress = None
 
     def _check_liveness(self) -> None:
+        self._check_strangers(CONFLICT_GRACE_S)
         now, limit = time.monotonic(), self.options.stall_timeout_s
         beats = [(c.name, c.pid, getattr(self.monitor.heartbeat(c.name, c.pid), "last_wall", None))
                  for c in self.children if c.spec.ready == "heartbeat"]
@@ -221,11 +254,20 @@ class Session:
             "startup_wall_time_s": None if self.ready_wall is None else self.ready_wall - self.started_wall,
             "total_wall_time_s": time.monotonic() - self.started_wall,
             "launcher_decode_errors": {ch: s.decode_errors for ch, s in self.bus.stats.items()},
+            "rejected": self._rejections(m),
             "process_events": self.liveness.as_json(),
             "controller_safety": list(m.safety_changes),
             "restarts": dict(self.restarts),
             "config_files": sorted(p.name for p in self.out_dir.glob("*.toml")),
         })
+        return out
+
+    def _rejections(self, m: Monitor) -> dict:
+        """{process: {CHANNEL: {reason: count}}}: what each process dropped (final heartbeats) and
+        what the launcher itself dropped."""
+        out = {name: heartbeat_rejections(beat) for name, beat in
+               m.final_heartbeats({c.name: c.pid for c in self.children}).items()}
+        out["launcher"] = self.bus.rejections()
         return out
 
     def _process_entry(self, child: Child) -> dict:

@@ -34,6 +34,9 @@ RESEND_PERIOD_S = 0.1  # s of sim time between repeats of the current WALKING_CO
 # s of sim time a push or terrain change is sent before it starts: margin for the launcher lagging
 # behind a fast lockstep sim; its heading is extrapolated over it (summary: pushes[].applied_at_s)
 EVENT_LEAD_S = 0.5
+# s listened for on a bus given by --lcm-url before anything starts: heartbeats come at 10 Hz,
+# a waiting lockstep sim re-sends its first tick every 50 ms, a robot driver sends at 1 kHz
+PROBE_S = 0.5
 
 
 class Dispatcher:
@@ -162,14 +165,19 @@ def prepare(scenario: scenarios.Scenario, options: RunOptions, out_dir: Path) ->
 
 
 def run(scenario: scenarios.Scenario, options: RunOptions, out_dir: Path, plan: list[ProcessSpec],
-        quiet: bool = False) -> int:
-    """Run `scenario` with the children of `plan` (see prepare) into out_dir."""
+        quiet: bool = False, probe_s: float = 0.0) -> int:
+    """Run `scenario` with the children of `plan` (see prepare) into out_dir; first listen for
+    probe_s seconds and start nothing if the bus is in use."""
     session = Session(scenario, options, out_dir, plan)
     session.progress_stream = None if quiet or not sys.stdout.isatty() else sys.stdout
     dispatcher = Dispatcher(session.bus, scenario)
     previous = _catch_signals(session)
     outcome, error = "error", None
+    if not quiet:
+        print(f"quickster-hil: {scenario.name} on {options.lcm_url}, writing to {out_dir}", flush=True)
     try:
+        if probe_s > 0:
+            session.probe(probe_s)
         session.start()
         outcome = session.play(dispatcher.update)
     except Interrupted:
@@ -180,11 +188,14 @@ def run(scenario: scenarios.Scenario, options: RunOptions, out_dir: Path, plan: 
         session.stop()
         _restore_signals(previous)
     summary = session.summary(outcome, error, dispatcher.push_angles_rad)
+    summary["warnings"] = dict(session.warnings.counts)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if error is not None:
         print(f"quickster-hil run: {error}", file=sys.stderr)
     if not quiet:
         print(human_summary(summary, out_dir))
+        if session.warnings.counts:
+            print(session.warnings.summary())
     return {"completed": 0, "fell": 0, "interrupted": 130}.get(outcome, 1)
 
 
@@ -214,7 +225,8 @@ def _run_cli(args: argparse.Namespace, name: str, out_dir: Path) -> int:
         print(f"quickster-hil {command}: {exc}", file=sys.stderr)
         return 2
     try:
-        return run(scenario, options, out_dir, plan, quiet=args.quiet)
+        return run(scenario, options, out_dir, plan, quiet=args.quiet,
+                   probe_s=0.0 if reservation is not None else PROBE_S)
     finally:
         if reservation is not None:
             reservation.release()
@@ -247,7 +259,7 @@ def demo_main(args: argparse.Namespace) -> int:
     """The scripted tour in lockstep (unless --realtime), into a fresh folder."""
     out_dir = (args.out or fresh_demo_dir()).resolve()
     code = _run_cli(args, "demo", out_dir)
-    if not args.quiet and code != 2:
+    if not args.quiet and code == 0:
         print(f"\ndemo written to {out_dir}")
         if not args.no_recorder:
             print(f"open it with:  rerun {out_dir / 'recording.rrd'}")

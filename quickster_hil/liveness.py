@@ -3,7 +3,9 @@
 Every child that reports readiness by heartbeat sends HEARTBEAT at 10 Hz. A child with no
 heartbeat for `heartbeat_timeout_s` (default 0.4 s: four missed beats, so a hung child is
 reported within 0.5 s) is reported *silent* (a warning: the run ends only after
---stall-timeout), and *heartbeat resumed* when it beats again. A round in which the launcher
+--stall-timeout), and *heartbeat resumed* when it beats again. The recorder converts at a low
+priority of its own (niceness +10), so on a busy machine its heartbeats come late by design: it
+is judged against RECORDER_SILENCE_S instead. A round in which the launcher
 itself was late (more than half the timeout since its previous look) is not judged: the
 heartbeats are then waiting in its own socket, the children are not silent. A child that exits is reported *died* at once (the launcher polls its children every loop,
 ~20 ms); with `--restart NAME` it is then *restarted* and reported *back* at its first heartbeat.
@@ -31,8 +33,12 @@ class ProcessEvent:
 
 
 class Liveness:
-    def __init__(self, heartbeat_timeout_s: float, started_wall: float, stream=sys.stderr):
+    def __init__(self, heartbeat_timeout_s: float, started_wall: float, stream=sys.stderr,
+                 limits: dict[str, float] | None = None, warn=None):
+        """limits: a longer silence limit [s] for some children (the recorder runs at a low
+        priority of its own choosing); warn(kind, text): where reports go (else `stream`)."""
         self.timeout_s, self.started_wall, self.stream = heartbeat_timeout_s, started_wall, stream
+        self.limits, self.warn = dict(limits or {}), warn
         self.events: list[ProcessEvent] = []
         self.silent: set[tuple[str, int]] = set()
         self.awaiting: dict[str, float] = {}  # restarted child -> wall time it died
@@ -43,7 +49,11 @@ class Liveness:
         e = ProcessEvent(now - self.started_wall, now, sim_time_s, process, event, pid, detail)
         self.events.append(e)
         at = "" if sim_time_s is None else f" (sim t = {sim_time_s:.3f} s)"
-        print(f"[launcher] {process} (pid {pid}) {event}{at}: {detail}", file=self.stream, flush=True)
+        text = f"[launcher] {process} (pid {pid}) {event}{at}: {detail}"
+        if self.warn is not None:
+            self.warn(f"{process} {event}", text)
+        else:
+            print(text, file=self.stream, flush=True)
 
     def died(self, now: float, sim_time_s, name: str, pid: int, how: str, restarting: bool) -> None:
         self.report(now, sim_time_s, name, "died", pid, how + ("; restarting it" if restarting else ""))
@@ -58,6 +68,7 @@ class Liveness:
         launcher_late = self.last_observe is not None and now - self.last_observe > self.timeout_s / 2
         self.last_observe = now
         for name, pid, last in beats:
+            limit = self.limits.get(name, self.timeout_s)
             if last is None:
                 continue
             if name in self.awaiting:
@@ -65,10 +76,10 @@ class Liveness:
                 self.report(now, sim_time_s, name, "back", pid, f"first heartbeat {last - died:.2f} s after it died")
             key = (name, pid)
             quiet = now - last
-            if quiet > self.timeout_s and key not in self.silent and not launcher_late:
+            if quiet > limit and key not in self.silent and not launcher_late:
                 self.silent.add(key)
                 self.report(now, sim_time_s, name, "silent", pid, f"no heartbeat for {quiet:.2f} s")
-            elif quiet <= self.timeout_s and key in self.silent:
+            elif quiet <= limit and key in self.silent:
                 self.silent.discard(key)
                 self.report(now, sim_time_s, name, "heartbeat resumed", pid, "heartbeats again")
 

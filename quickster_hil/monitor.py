@@ -16,6 +16,8 @@ import numpy as np
 
 from quickster_hil import channels
 from quickster_hil.bus import Bus, MessageRejected
+from quickster_hil.integrity import pid_of
+from quickster_hil.validate import heartbeat as check_heartbeat
 
 FALL_TILT_DEG = 60.0  # deg, base z axis from vertical beyond which the robot has fallen
 FALL_HEIGHT_FRACTION = 0.55  # of the standing base height: below it (above the floor) = fallen
@@ -87,14 +89,17 @@ def check_row(row: tuple, quat_at: int) -> None:
         raise MessageRejected("base_quat_wxyz is not a unit quaternion")
 
 
-def check_heartbeat(msg) -> None:
-    if not msg.process or msg.pid <= 0 or msg.num_channels < 0:
-        raise MessageRejected("heartbeat without a process name, pid or channel count")
+SAFETY_STATES = ("disarmed", "armed", "hold", "damping")
+FSM_STATES = ("stand", "start", "walk", "stop", "none")
+MAX_STEPS = 1_000_000  # a month of walking: more is not a step count
 
 
 def check_status(msg) -> None:
-    if not (math.isfinite(msg.tick_time_ms) and math.isfinite(msg.qp_solve_time_ms) and msg.step_count >= 0):
-        raise MessageRejected("CONTROLLER_STATUS timing or step count is not plausible")
+    if not (math.isfinite(msg.tick_time_ms) and math.isfinite(msg.qp_solve_time_ms)
+            and 0 <= msg.step_count <= MAX_STEPS and msg.utime >= 0):
+        raise MessageRejected("CONTROLLER_STATUS timing, step count or utime is not plausible")
+    if msg.safety_state not in SAFETY_STATES or msg.fsm_state not in FSM_STATES:
+        raise MessageRejected(f"CONTROLLER_STATUS states {msg.safety_state!r} / {msg.fsm_state!r} unknown")
 
 
 def heading_of_row(row: tuple) -> float:
@@ -164,12 +169,18 @@ class Monitor:
     first_truth_wall: float | None = None
     last_truth_wall: float | None = None
     heartbeats: dict[tuple[str, int], HeartbeatSeen] = field(default_factory=dict)  # (process, pid)
+    our_pids: set[int] = field(default_factory=set)  # the launcher's children: only they are believed
 
     def __post_init__(self) -> None:
-        self.bus.subscribe(channels.SIM_TRUTH, self._on_truth, lambda m: check_row(truth_row(m), 4))
-        self.bus.subscribe(channels.STATE_ESTIMATE, self._on_estimate, lambda m: check_row(estimate_row(m), 4))
-        self.bus.subscribe(channels.CONTROLLER_STATUS, self._on_status, check_status)
+        ours = self.is_ours
+        self.bus.subscribe(channels.SIM_TRUTH, self._on_truth, lambda m: check_row(truth_row(m), 4), publishers=ours)
+        self.bus.subscribe(channels.STATE_ESTIMATE, self._on_estimate, lambda m: check_row(estimate_row(m), 4),
+                           publishers=ours)
+        self.bus.subscribe(channels.CONTROLLER_STATUS, self._on_status, check_status, publishers=ours)
         self.bus.subscribe(channels.HEARTBEAT, self._on_heartbeat, check_heartbeat)
+
+    def is_ours(self, publisher_id: int) -> bool:
+        return pid_of(publisher_id) in self.our_pids
 
     @property
     def sim_time_s(self) -> float | None:
@@ -232,9 +243,9 @@ class Monitor:
         """What process `name` with this pid has sent, None if nothing yet."""
         return self.heartbeats.get((name, pid))
 
-    def strangers(self, ours: dict[str, int]) -> list[tuple[str, int]]:
+    def strangers(self) -> list[tuple[str, int]]:
         """Heartbeats from processes this launcher did not start (another run on this URL?)."""
-        return sorted(key for key in self.heartbeats if ours.get(key[0]) != key[1])
+        return sorted(key for key in self.heartbeats if key[1] not in self.our_pids)
 
     def _back(self, window_s: float) -> tuple[tuple, tuple, float] | None:
         """(row window_s ago, latest row, their time difference), None with < 2 samples."""

@@ -7,6 +7,7 @@ to `Bus.subscribe(..., validate=...)` so bad messages are counted and dropped, n
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
@@ -25,6 +26,58 @@ MAX_ABS_VELOCITY = 50.0  # m/s
 MAX_ABS_RATE = 100.0  # rad/s
 MAX_ABS_ACCEL = 2000.0  # m/s^2
 MAX_UTIME = 10 * 365 * 86400 * 10**6  # us: ten years of robot clock; beyond is garbage
+# Plausibility against the robot's own limits. MuJoCo's joint limits are soft and an impact can
+# spike a joint's velocity, so the gates only catch what no real sample can be.
+POSITION_MARGIN = 0.2  # rad beyond a joint's range
+VELOCITY_FACTOR = 3.0  # times a joint's velocity limit
+JUMP_MARGIN = 0.05  # rad on top of VELOCITY_FACTOR · v_max · Δt between two states
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per actuated joint, in the message's joint order: range [rad] and velocity limit [rad/s]."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+
+    def __post_init__(self) -> None:  # the bounds the checks compare with, once
+        object.__setattr__(self, "_lo", self.lower - POSITION_MARGIN)
+        object.__setattr__(self, "_hi", self.upper + POSITION_MARGIN)
+        object.__setattr__(self, "_v", VELOCITY_FACTOR * self.velocity)
+
+    @classmethod
+    def of(cls, robot) -> "JointLimits":
+        """From a quickster_hil.model.RobotModel (Pinocchio's ranges, the robot config's velocities)."""
+        cfg = robot.files.config
+        return cls(np.array(robot.model.lowerPositionLimit[7:], dtype=float),
+                   np.array(robot.model.upperPositionLimit[7:], dtype=float),
+                   np.array([cfg.velocity_limits[n] for n in robot.joint_names], dtype=float))
+
+    def check(self, q, qd, what: str) -> None:
+        """q within the range (± POSITION_MARGIN), |qd| within VELOCITY_FACTOR × the limit."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        outside = (q < self._lo) | (q > self._hi)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise MessageRejected(f"{what} q[{i}] = {q[i]:.3f} rad beyond its range "
+                                  f"[{self.lower[i]:.3f}, {self.upper[i]:.3f}]")
+        fast = np.abs(qd) > self._v
+        if fast.any():
+            i = int(np.argmax(fast))
+            raise MessageRejected(f"{what} qd[{i}] = {qd[i]:.1f} rad/s beyond {VELOCITY_FACTOR:g} x its "
+                                  f"limit {self.velocity[i]:g}")
+
+    def jump(self, previous, msg) -> str:
+        """Why `msg` cannot follow `previous` (two states of one stream), '' if it can: a joint
+        moved farther than VELOCITY_FACTOR · v_max · Δt + JUMP_MARGIN."""
+        dt = max(0, msg.utime - previous.utime) * 1e-6
+        step = np.abs(np.subtract(msg.q, previous.q))
+        too_far = step > self._v * dt + JUMP_MARGIN
+        if not too_far.any():
+            return ""
+        i = int(np.argmax(too_far))
+        return f"q[{i}] jumped {step[i]:.3f} rad in {dt * 1e3:.1f} ms"
 
 
 def utime(msg) -> None:
@@ -87,7 +140,7 @@ def unit_quaternion(quat_wxyz, what: str) -> None:
     raise MessageRejected(f"{what} has norm {norm:.4f}, not a unit quaternion")
 
 
-def make_robot_state(names: Sequence[str]) -> Validator:
+def make_robot_state(names: Sequence[str], limits: JointLimits | None = None) -> Validator:
     names = tuple(names)
     numbers = NumericFields([("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY),
                              ("tau_measured", MAX_ABS_TORQUE), ("imu_gyro", MAX_ABS_RATE),
@@ -99,6 +152,8 @@ def make_robot_state(names: Sequence[str]) -> Validator:
         joint_arrays(msg, names, ("q", "qd", "tau_measured"))
         numbers.check(msg)
         unit_quaternion(msg.imu_quat_wxyz, "imu_quat_wxyz")
+        if limits is not None:
+            limits.check(msg.q, msg.qd, "joint")
     return validate
 
 
@@ -122,7 +177,7 @@ FLOATING_BASE = [("q", MAX_ABS_JOINT_ANGLE), ("qd", MAX_ABS_JOINT_VELOCITY),
                  ("base_angular_velocity_in_base", MAX_ABS_RATE), ("foot_position_in_world", MAX_ABS_POSITION)]
 
 
-def make_state_estimate(names: Sequence[str]) -> Validator:
+def make_state_estimate(names: Sequence[str], limits: JointLimits | None = None) -> Validator:
     names = tuple(names)
     numbers = NumericFields(FLOATING_BASE + [("contact_probability", 1.0), ("covariance_diagonal", 1e12)],
                             nested=("foot_position_in_world",))
@@ -136,10 +191,12 @@ def make_state_estimate(names: Sequence[str]) -> Validator:
             raise MessageRejected("innovation size differs from num_innovations")
         numbers.check(msg)
         unit_quaternion(msg.base_quat_wxyz, "base_quat_wxyz")
+        if limits is not None:
+            limits.check(msg.q, msg.qd, "joint")
     return validate
 
 
-def make_sim_truth(names: Sequence[str]) -> Validator:
+def make_sim_truth(names: Sequence[str], limits: JointLimits | None = None) -> Validator:
     names = tuple(names)
     numbers = NumericFields(FLOATING_BASE + [("com_position_in_world", MAX_ABS_POSITION),
                                              ("com_velocity_in_world", MAX_ABS_VELOCITY)],
@@ -150,7 +207,14 @@ def make_sim_truth(names: Sequence[str]) -> Validator:
         joint_arrays(msg, names, ("q", "qd"))
         numbers.check(msg)
         unit_quaternion(msg.base_quat_wxyz, "base_quat_wxyz")
+        if limits is not None:
+            limits.check(msg.q, msg.qd, "joint")
     return validate
+
+
+def heartbeat(msg) -> None:
+    if not msg.process or msg.pid <= 0 or msg.num_channels < 0 or msg.num_rejections < 0:
+        raise MessageRejected("heartbeat without a process name, pid or channel count")
 
 
 def walking_command(msg) -> None:

@@ -49,6 +49,10 @@ class CommandTracker:
         """True once the state published at now_utime has been answered."""
         return self.latest_state_utime == now_utime
 
+    def conflict(self, reason: str) -> Decision:
+        """Damping, whatever the commands say (e.g. two controllers answer)."""
+        return Decision(JointCommandArrays.damping_only(self.num_joints), Mode.DAMPING, reason)
+
     def decide(self, now_utime: int) -> Decision:
         if self.latest is None:
             return Decision(JointCommandArrays.damping_only(self.num_joints), Mode.WAITING, "")

@@ -20,8 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quickster_hil import channels, validate, wire_encode
+from quickster_hil import channels, validate
 from quickster_hil.bus import Bus, Heartbeat, MessageRejected
+from quickster_hil.integrity import describe_publisher
+from quickster_hil.streams import StreamGate
 from sim_server import control
 from sim_server.command_tracker import CommandTracker, Mode
 from sim_server.config import SimConfig
@@ -71,9 +73,11 @@ class SimNode:
         self.first_command_wall: float | None = None  # perf_counter when time started
         self.stop_requested = False
         self.published: tuple | None = None
-        self.truth_encoder = wire_encode.SimTruthEncoder(names)  # SIM_TRUTH bytes, as lcm-gen writes them
         self.next_viewer_sync = 0.0
-        bus.subscribe(channels.JOINT_COMMAND, self._on_command, validate.make_joint_command(names))
+        # One controller's commands, ordered by the state they answer; a second live one damps.
+        self.commands = StreamGate()
+        bus.subscribe(channels.JOINT_COMMAND, self._on_command, validate.make_joint_command(names),
+                      gate=self.commands, on_repeat=self._on_command, utime_of=lambda m: m.state_utime)
         bus.subscribe(channels.SIM_DISTURBANCE, self._on_disturbance, self._validate_disturbance)
 
     # --- messages in ------------------------------------------------------------------
@@ -110,12 +114,17 @@ class SimNode:
 
     def republish(self) -> None:
         state, truth = self.published
+        truth.lockstep = not self.options.realtime
         if not self.state_dropped:
             self.bus.publish(channels.ROBOT_STATE, state)
-        self.bus.publish_bytes(channels.SIM_TRUTH, self.truth_encoder.encode(truth))
+        self.bus.publish(channels.SIM_TRUTH, truth)
 
     def step(self) -> None:
         decision = self.tracker.decide(self.backend.utime)
+        conflict = self.commands.conflict
+        if conflict is not None:  # two controllers: obey neither
+            decision = self.tracker.conflict(f"a second JOINT_COMMAND publisher, "
+                                             f"{describe_publisher(conflict.publisher_id)}")
         self._set_mode(decision.mode, decision.reason)
         self.stale = decision.stale
         self.backend.write_command(decision.command)

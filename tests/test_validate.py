@@ -254,3 +254,31 @@ def test_robot_state_and_joint_command_verdicts(make, change, reason):
     change(msg)
     check = validate.make_robot_state(NAMES) if make is robot_state else validate.make_joint_command(NAMES)
     assert verdict(check, msg) == reason
+
+
+def test_joint_limits_refuse_what_no_joint_can_report():
+    from quickster_hil.model import load_model
+    from quickster_hil.validate import JointLimits
+
+    robot = load_model()
+    limits = JointLimits.of(robot)
+    q, qd = robot.nominal_joint_positions(), np.zeros(robot.num_joints)
+    limits.check(q, qd, "joint")  # the nominal posture at rest
+    knee = robot.joint_names.index("left_knee")
+    for bad_q, bad_qd, why in ((limits.upper[knee] + 0.25, 0.0, "beyond its range"),
+                               (q[knee], 3.1 * limits.velocity[knee], "beyond 3 x its limit")):
+        q2, qd2 = q.copy(), qd.copy()
+        q2[knee], qd2[knee] = bad_q, bad_qd
+        with pytest.raises(MessageRejected, match=why):
+            limits.check(q2, qd2, "joint")
+
+    class State:
+        def __init__(self, utime, q):
+            self.utime, self.q = utime, q
+    before = State(1_000_000, q)
+    moved = q.copy()
+    moved[knee] += 2.9 * limits.velocity[knee] * 0.001  # within 3 x v_max over 1 ms
+    assert limits.jump(before, State(1_001_000, moved)) == ""
+    moved[knee] = q[knee] + 3.0 * limits.velocity[knee] * 0.001 + 0.06  # a glitch
+    assert limits.jump(before, State(1_001_000, moved)).startswith(f"q[{knee}] jumped")
+    assert limits.jump(before, State(1_100_000, moved)) == ""  # possible after 100 ms

@@ -3,7 +3,7 @@
 
 Drives the pure Quickster core with MuJoCo in-process (truth state, no LCM, so only the
 controller is measured): stand, then walk at --vx. Each tick also does exactly the node's
-message work, with the node's decoder and encoders (quickster_hil.wire, wire_encode, controller.messages):
+message work, as the node's bus does it (quickster_hil.integrity, codec, validate; controller.messages):
 decode + validate a STATE_ESTIMATE, build and encode JOINT_COMMAND and CONTROLLER_STATUS, timed
 as "io". Prints p50/p99/max per stage in ms ("total_cpu": the tick's thread CPU time, which
 leaves out the time the OS gave to other processes on a shared machine), then the QP's
@@ -35,7 +35,8 @@ from controller import messages
 from controller.core import Quickster, WalkingRequest
 from controller.state import from_message
 from controller.wbc.solver import QPStatus
-from quickster_hil import validate, wire, wire_encode
+from quickster_hil import integrity, validate
+from quickster_hil.codec import codec_for
 from quickster_hil.model import load_model
 from quickster_hil.robot import SIDES
 
@@ -54,34 +55,47 @@ def estimate_message(m, d, names, foot_geoms) -> bytes:
     msg.foot_position_in_world = [d.site(f"{s}_sole").xpos.tolist() for s in SIDES]
     msg.num_states, msg.state_name, msg.covariance_diagonal = 0, [], []
     msg.num_innovations, msg.innovation = 0, []
-    return msg.encode()
+    return ESTIMATOR.encode("STATE_ESTIMATE", msg)
+
+
+ESTIMATOR = integrity.Sealer()  # the bench's stand-in for the estimator process
 
 
 def codec(robot):
-    """The node's decoder, validator and encoders."""
-    return (wire.StateEstimateDecoder(robot.joint_names), validate.make_state_estimate(robot.joint_names),
-            wire_encode.JointCommandEncoder(robot.joint_names), messages.StatusEncoder())
+    """What the node's bus does on the way in (CRC check, decode, validate with the joint limits,
+    the jump check) and the node's message builders on the way out (encoded and sealed)."""
+    limits = validate.JointLimits.of(robot)
+    return (codec_for(lcmtypes.state_estimate_t), validate.make_state_estimate(robot.joint_names, limits), limits,
+            messages.CommandBuilder(robot.joint_names), integrity.Sealer())
 
 
 def tick(core: Quickster, node_codec, data: bytes, walk: bool, vx: float):
     """One node tick, timed: decode + validate → core.step → encode both messages.
     Returns (output, {stage: ms})."""
-    decoder, check, command_encoder, status_encoder = node_codec
+    decoder, check, limits, commands, sealer = node_codec
     t0, cpu0 = time.perf_counter(), time.thread_time()
+    if integrity.check(data, decoder.fingerprint):
+        raise ValueError("a state that fails its CRC")
     msg = decoder.decode(data)
     check(msg)
+    if tick.previous is not None:
+        limits.jump(tick.previous, msg)
+    tick.previous = msg
     state = from_message(msg, "estimate")
     t_in = time.perf_counter()
     out = core.step(state, WalkingRequest(walk=walk, v=np.array([vx, 0.0, 0.0])))
     t_core = time.perf_counter()
-    messages.joint_command(command_encoder, out, msg.utime, msg.utime)
-    status_encoder.encode(out.status, 0.0, {})
+    sealer.encode("JOINT_COMMAND", messages.joint_command(commands, out, msg.utime, msg.utime))
+    sealer.encode("CONTROLLER_STATUS", messages.status_message(out.status, 0.0, {}))
     t_out, cpu_out = time.perf_counter(), time.thread_time()
     stages = dict(core.timing.last)
     stages["io"] = ((t_in - t0) + (t_out - t_core)) * 1e3
     stages["total"] = (t_out - t0) * 1e3
     stages["total_cpu"] = (cpu_out - cpu0) * 1e3
     return out, stages
+
+
+tick.previous = None
 
 
 class Samples:

@@ -12,6 +12,11 @@ utime of the robot-clock channels below), and CONTROLLER_ARM (stamped on its sen
 messages with utime <= 0 and those that cannot be decoded at the bus time.
 Receive times are kept in the per-channel statistics only (they differ between the recorder
 and lcm-logger, so logging them would make the live and rebuilt recordings differ).
+
+Integrity: a message that fails its CRC, repeats a (publisher, seq), or on a robot-clock channel
+(or JOINT_COMMAND, by the state it answers) comes from a second publisher, or repeats its last
+utime (a command re-sent for a repeated state is drawn), is not drawn. It stays in the LCM log;
+the recording counts it per reason (/bus/rejected/CHANNEL/REASON) and flags it with an event.
 """
 
 from __future__ import annotations
@@ -22,8 +27,11 @@ from typing import Callable
 
 import rerun as rr
 
-from quickster_hil import channels
+from quickster_hil import channels, integrity
 from quickster_hil.bus import ChannelStats
+from quickster_hil.codec import codec_for
+from quickster_hil.integrity import Reason, ReplayGuard
+from quickster_hil.streams import ACCEPT, StreamGate
 from quickster_hil.model import RobotModel, load_model
 from quickster_hil.recorder import control_channels, paths, robot_channels
 from quickster_hil.recorder.context import Context, make_context
@@ -62,6 +70,8 @@ class Converter:
         self.config = config
         self.ctx = make_context(rec, robot or load_model(), config.pose_rate_hz)
         self.stats: dict[str, ChannelStats] = {}
+        self.replays: dict[str, ReplayGuard] = {}
+        self.gates = {ch: StreamGate() for ch in (*CLOCK_CHANNELS, channels.JOINT_COMMAND)}
         self.unknown_channels: dict[str, int] = {}
         self.bus_utime = 0  # latest robot-clock utime converted [us] (the recorder's heartbeat utime)
         self._last_flush_utime = 0
@@ -77,10 +87,20 @@ class Converter:
             self._unknown(channel, receive_time)
             return
         stats = self.stats.setdefault(channel, ChannelStats())
+        codec = codec_for(msg_type)
+        reason = integrity.check(data, codec.fingerprint)
+        if reason:
+            self._bad(channel, stats, reason, "bytes do not match their CRC-32" if reason == Reason.CRC
+                      else "too short or wrong fingerprint")
+            return
         try:
-            msg = msg_type.decode(data)
+            msg = codec.decode(data)
         except Exception as exc:  # noqa: BLE001 - any failure to decode is a bad message
-            self._bad(channel, stats, exc)
+            self._bad(channel, stats, Reason.MALFORMED, f"{type(exc).__name__}: {exc}")
+            return
+        reason = self._screen(channel, msg, receive_time)
+        if reason:
+            self._bad(channel, stats, reason, f"publisher {msg.publisher_id:#x}, seq {msg.seq}, utime {msg.utime}")
             return
         utime = self._message_time(channel, msg)
         stats.received += 1
@@ -114,14 +134,33 @@ class Converter:
         if count == 1:
             self.ctx.events.text(paths.EVENT_BUS, self.bus_utime, f"unknown channel {channel} (counted, not decoded)")
 
-    def _bad(self, channel: str, stats: ChannelStats, exc: Exception) -> None:
-        stats.decode_errors += 1
-        stats.last_error = f"{type(exc).__name__}: {exc}"[:200]
-        self.ctx.series.add(("decode_errors", channel), (paths.channel_decode_errors(channel),), self.bus_utime,
-                            (stats.decode_errors,))
-        if stats.decode_errors & (stats.decode_errors - 1) == 0:  # 1, 2, 4, 8...: never floods
-            self.ctx.events.text(paths.EVENT_BUS, self.bus_utime, f"{channel}: undecodable message "
-                                 f"#{stats.decode_errors} skipped ({stats.last_error})", WARN)
+    def _screen(self, channel: str, msg, receive_time: float) -> str:
+        """'' if the message is drawn, else the Reason it is only counted and flagged."""
+        if msg.publisher_id == 0:
+            return Reason.UNSIGNED
+        if not self.replays.setdefault(channel, ReplayGuard()).fresh(msg.publisher_id, msg.seq):
+            return Reason.REPLAY
+        gate = self.gates.get(channel)
+        if gate is None:
+            return ""
+        utime = msg.state_utime if channel == channels.JOINT_COMMAND else msg.utime
+        verdict = gate.offer(msg.publisher_id, utime, receive_time)
+        if verdict == ACCEPT or (verdict == Reason.REPEAT and channel == channels.JOINT_COMMAND):
+            return ""
+        return verdict
+
+    def _bad(self, channel: str, stats: ChannelStats, reason: str, detail: str) -> None:
+        stats.rejected[reason] += 1
+        count = stats.rejected[reason]
+        stats.last_error = f"{reason}: {detail}"[:200]
+        self.ctx.series.add(("rejected", channel, reason), (paths.channel_rejected(channel, reason),), self.bus_utime,
+                            (count,))
+        if reason in (*Reason.INTEGRITY, Reason.UNSIGNED):
+            self.ctx.series.add(("decode_errors", channel), (paths.channel_decode_errors(channel),), self.bus_utime,
+                                (stats.decode_errors,))
+        if count & (count - 1) == 0 and reason != Reason.REPEAT:  # 1, 2, 4, 8...: never floods
+            self.ctx.events.text(paths.EVENT_BUS, self.bus_utime, f"{channel}: message #{count} not drawn "
+                                 f"({stats.last_error})", WARN)
 
     def _conversion_failed(self, channel: str, stats: ChannelStats, exc: Exception, utime: int) -> None:
         stats.last_error = f"{type(exc).__name__}: {exc}"[:200]

@@ -72,6 +72,7 @@ EVENT_ESTIMATOR = "/events/estimator"
 BUS = "/bus"
 BUS_COUNT = "/bus/count"  # /{CHANNEL}
 BUS_DECODE_ERRORS = "/bus/decode_errors"  # /{CHANNEL}
+BUS_REJECTED = "/bus/rejected"  # /{CHANNEL}/{REASON}: messages counted, not drawn
 BUS_UNKNOWN = "/bus/unknown"  # /{CHANNEL}: channels not in quickster_hil.channels
 BUS_REPORTED = "/bus/reported"  # /{received,decode_errors}/{process}, from HEARTBEAT
 CONFIG = "/config"
@@ -110,6 +111,10 @@ def channel_count(channel: str) -> str:
 
 def channel_decode_errors(channel: str) -> str:
     return f"{BUS_DECODE_ERRORS}/{part(channel)}"
+
+
+def channel_rejected(channel: str, reason: str) -> str:
+    return f"{BUS_REJECTED}/{part(channel)}/{part(reason)}"
 
 
 def unknown_channel_count(channel: str) -> str:

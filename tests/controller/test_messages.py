@@ -1,5 +1,6 @@
-"""controller/messages.py: the JOINT_COMMAND and CONTROLLER_STATUS bytes the node publishes are those
-lcm-gen encodes for the same fields, on random outputs and statuses with awkward values."""
+"""controller/messages.py: the JOINT_COMMAND and CONTROLLER_STATUS messages the node builds encode
+(quickster_hil.codec, as the bus does) to the bytes lcm-gen encodes for the same fields, on random
+outputs and statuses with awkward values."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ import lcmtypes
 from controller import messages
 from controller.core import ControllerOutput
 from controller.status import ControllerStatus
-from quickster_hil import wire_encode
 from quickster_hil.bus import ChannelStats
+from quickster_hil.codec import codec_for
 from quickster_hil.robot import load_robot
 
 NAMES = load_robot().config.joint_names
@@ -37,23 +38,27 @@ def command(utime: int, state_utime: int, mode: int, tau_ff, q_des, qd_des, kp, 
     return msg.encode()
 
 
+def encoded(msg) -> bytes:
+    return codec_for(type(msg)).encode(msg)
+
+
 def test_core_hold_and_damping_commands_are_lcm_gen_bytes():
-    encoder, rng, zeros = wire_encode.JointCommandEncoder(NAMES), np.random.default_rng(0), np.zeros(N)
+    encoder, rng, zeros = messages.CommandBuilder(NAMES), np.random.default_rng(0), np.zeros(N)
     torque, damping = lcmtypes.joint_command_t.MODE_TORQUE, lcmtypes.joint_command_t.MODE_DAMPING
     for k in range(200):
         utime, state_utime = int(rng.integers(0, 2 ** 62)), int(rng.integers(0, 2 ** 62))
         out = ControllerOutput(bool(k % 2), values(rng, N), values(rng, N), ControllerStatus())
-        assert messages.joint_command(encoder, out, state_utime, utime) == \
+        assert encoded(messages.joint_command(encoder, out, state_utime, utime)) == \
             command(utime, state_utime, damping if out.damping else torque, out.tau, zeros, zeros, zeros, out.kd)
         q_hold, kp, kd = values(rng, N), values(rng, N), values(rng, N)
-        assert messages.hold_command(encoder, q_hold, kp, kd, state_utime, utime) == \
+        assert encoded(messages.hold_command(encoder, q_hold, kp, kd, state_utime, utime)) == \
             command(utime, state_utime, torque, zeros, q_hold, zeros, kp, kd)
         kd_safe = float(values(rng, 1)[0])
-        assert messages.damping_command(encoder, kd_safe, state_utime, utime) == \
+        assert encoded(messages.damping_command(encoder, kd_safe, state_utime, utime)) == \
             command(utime, state_utime, damping, zeros, zeros, zeros, zeros, [kd_safe] * N)
 
 
-def status_message(s: ControllerStatus, tick_time_ms: float, bus_stats) -> lcmtypes.controller_status_t:
+def status_message(s: ControllerStatus, tick_time_ms: float, bus_stats, core_faults: int = 0):
     """The CONTROLLER_STATUS fields of s (the reference mapping)."""
     msg = lcmtypes.controller_status_t()
     msg.utime, msg.tick = int(s.utime), int(s.tick)
@@ -73,6 +78,7 @@ def status_message(s: ControllerStatus, tick_time_ms: float, bus_stats) -> lcmty
     msg.velocity_command = s.velocity_command.tolist()
     msg.qp_status, msg.qp_iterations = int(s.qp_status), int(s.qp_iterations)
     msg.qp_solve_time_ms, msg.tick_time_ms = float(s.qp_solve_time_ms), float(tick_time_ms)
+    msg.core_faults = core_faults
     names = sorted(bus_stats)
     msg.num_channels, msg.channel = len(names), names
     msg.received = [bus_stats[n].received for n in names]
@@ -101,23 +107,27 @@ def random_status(rng) -> ControllerStatus:
 def random_stats(rng) -> dict[str, ChannelStats]:
     channels = ["STATE_ESTIMATE", "SIM_TRUTH", "ROBOT_STATE", "WALKING_COMMAND", "CONTROLLER_ARM", "X"]
     chosen = rng.choice(channels, size=rng.integers(0, len(channels) + 1), replace=False)
-    return {str(c): ChannelStats(int(rng.integers(0, 2 ** 31)), int(rng.integers(0, 100))) for c in chosen}
+    out = {}
+    for c in chosen:
+        out[str(c)] = ChannelStats(int(rng.integers(0, 2 ** 31)))
+        out[str(c)].rejected["crc"] = int(rng.integers(0, 100))
+    return out
 
 
 def test_status_is_the_lcm_gen_bytes_of_its_fields():
-    encoder, rng = messages.StatusEncoder(), np.random.default_rng(1)
+    rng = np.random.default_rng(1)
     stats = random_stats(rng)
     for k in range(300):
         if k % 4 == 0:  # the channels change now and then, as channels are first heard of
             stats = random_stats(rng)
-        s, tick_time_ms = random_status(rng), float(values(rng, 1)[0])
-        assert encoder.encode(s, tick_time_ms, stats) == status_message(s, tick_time_ms, stats).encode()
+        s, tick_time_ms, faults = random_status(rng), float(values(rng, 1)[0]), int(rng.integers(0, 99))
+        assert encoded(messages.status_message(s, tick_time_ms, stats, faults)) == \
+            status_message(s, tick_time_ms, stats, faults).encode()
 
 
 def test_a_default_and_a_safe_mode_status_are_lcm_gen_bytes():
-    encoder = messages.StatusEncoder()
     for s in (ControllerStatus(), messages.safe_mode_status(123, 4, "truth", "hold", "stale")):
-        assert encoder.encode(s, 0.25, {}) == status_message(s, 0.25, {}).encode()
+        assert encoded(messages.status_message(s, 0.25, {})) == status_message(s, 0.25, {}).encode()
 
 
 def encoded_or_raised(encode) -> bytes | None:
@@ -134,4 +144,4 @@ def test_a_vector_of_another_size_is_cut_or_raises_as_with_lcm_gen(field, size):
     s = ControllerStatus()
     setattr(s, field, np.arange(size, dtype=float))
     expected = encoded_or_raised(lambda: status_message(s, 0.0, {}).encode())
-    assert encoded_or_raised(lambda: messages.StatusEncoder().encode(s, 0.0, {})) == expected
+    assert encoded_or_raised(lambda: encoded(messages.status_message(s, 0.0, {}))) == expected

@@ -1,6 +1,7 @@
 """The controller node's message path over an in-process LCM bus (memq://): states come in through
-the fast decoders of quickster_hil.wire, commands and statuses go out as the bytes lcm-gen encodes,
-and a bus counts a bad message the same with a fast decoder as with the generated one."""
+the compiled codecs (quickster_hil.codec) and the stream gates, commands and statuses go out sealed
+as the bytes lcm-gen encodes; a fault in the core, a second publisher and a restarted robot clock
+each end in damping, never in an exception."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import lcmtypes
 from controller.config import ControllerConfig
 from controller.node import ControllerNode
 from controller.safety import SafetyState
-from quickster_hil import channels, validate, wire
+from quickster_hil import channels, integrity
 from quickster_hil.bus import Bus
 from quickster_hil.model import load_model, neutral_standing
 
@@ -57,24 +58,9 @@ def fields(msg) -> dict:
     return {name: plain(getattr(msg, name)) for name in msg.__slots__}
 
 
-def test_a_fast_decoder_on_the_bus_counts_and_drops_bad_messages_as_the_generated_one(robot, bus):
-    names = robot.joint_names
-    got: dict[str, list] = {"GENERATED": [], "FAST": []}
-    bus.subscribe("GENERATED", got["GENERATED"].append, validate.make_sim_truth(names),
-                  decode=lcmtypes.sim_truth_t.decode)
-    bus.subscribe("FAST", got["FAST"].append, validate.make_sim_truth(names), decode=wire.SimTruthDecoder(names).decode)
-    good, nan = truth(robot, 1000), truth(robot, 2000)
-    nan.qd = [float("nan")] * robot.num_joints
-    data = good.encode()
-    for candidate in (data, data[:-3], b"\0" * 8 + data[8:], nan.encode(), data + b"tail", b""):
-        for channel in got:
-            bus.publish_bytes(channel, candidate)
-        bus.drain()
-        fast, generated = bus.stats["FAST"], bus.stats["GENERATED"]
-        assert (fast.received, fast.decode_errors, fast.last_error) == \
-            (generated.received, generated.decode_errors, generated.last_error)
-    assert (bus.stats["FAST"].received, bus.stats["FAST"].decode_errors) == (2, 4)
-    assert [fields(m) for m in got["FAST"]] == [fields(m) for m in got["GENERATED"]]
+def without_seal(msg) -> dict:
+    """The fields a sender sets (not publisher_id, seq and crc32, which the bus fills in)."""
+    return {k: v for k, v in fields(msg).items() if k not in ("publisher_id", "seq", "crc32")}
 
 
 @pytest.fixture
@@ -106,15 +92,17 @@ def test_the_node_reads_states_with_the_fast_decoders_and_sends_lcm_gen_bytes(ro
     bus.publish(channels.ROBOT_STATE, rs)
     bus.publish(channels.SIM_TRUTH, state)
     bus.drain()
-    assert generated_decodes["sim_truth_t"] == 0 and bus.stats[channels.SIM_TRUTH].received == 1
-    assert fields(node.pending) == fields(lcmtypes.sim_truth_t.decode(state.encode()))
+    assert generated_decodes["sim_truth_t"] <= 1 and bus.stats[channels.SIM_TRUTH].received == 1
+    assert without_seal(node.inputs.heard.pending) == without_seal(lcmtypes.sim_truth_t.decode(state.encode()))
     node.safety.arm(time.monotonic(), "test")
     node.cycle()  # runs the core on the state
     bus.drain()
     command, status = out[channels.JOINT_COMMAND], out[channels.CONTROLLER_STATUS]
     assert len(command) == 1 and len(status) == 1
     msg = lcmtypes.joint_command_t.decode(command[0])
-    assert msg.encode() == command[0]  # lcm-gen's own bytes for these fields
+    assert msg.encode() == command[0]  # lcm-gen's own bytes for these fields, sealed
+    assert integrity.check(command[0], msg._get_packed_fingerprint()) == ""
+    assert (msg.publisher_id, msg.seq) == (bus.publisher_id, 1)
     assert (msg.utime, msg.state_utime, msg.mode, tuple(msg.joint_name)) == \
         (10_000, 10_000, msg.MODE_TORQUE, robot.joint_names)
     assert np.isfinite(msg.tau_ff).all() and not any(msg.q_des + msg.qd_des + msg.kp)
@@ -124,7 +112,9 @@ def test_the_node_reads_states_with_the_fast_decoders_and_sends_lcm_gen_bytes(ro
 
     bus.publish(channels.SIM_TRUTH, state)  # the same state again (start-up): the same command again
     bus.drain()
-    assert command[1:] == command[:1]
+    node.cycle()
+    bus.drain()
+    assert len(command) == 2 and without_seal(lcmtypes.joint_command_t.decode(command[1])) == without_seal(msg)
 
     bus.publish(channels.ROBOT_STATE, robot_state(robot, 30_000))  # 20 ms without a new state: hold
     bus.drain()
@@ -163,10 +153,87 @@ def test_in_estimate_mode_both_state_channels_use_the_fast_decoders(robot, bus, 
         bus.publish(channels.STATE_ESTIMATE, estimate(robot, utime))
         bus.publish(channels.SIM_TRUTH, truth(robot, utime))
         bus.drain()
-    # the first estimate through the generated decoder (the fast one learns the filter's state names)
-    assert generated_decodes == {"state_estimate_t": 1, "sim_truth_t": 0}
+    # at most the first of each through the generated decoder (the fast path learns its layout)
+    assert generated_decodes["state_estimate_t"] <= 1 and generated_decodes["sim_truth_t"] <= 1
     assert {ch: (bus.stats[ch].received, bus.stats[ch].decode_errors)
             for ch in (channels.STATE_ESTIMATE, channels.SIM_TRUTH)} == \
         {channels.STATE_ESTIMATE: (3, 0), channels.SIM_TRUTH: (3, 0)}
-    expected = fields(lcmtypes.state_estimate_t.decode(estimate(robot, 3000).encode()))
-    assert fields(node.pending) == expected and node.arming.sim_seen
+    expected = without_seal(lcmtypes.state_estimate_t.decode(estimate(robot, 3000).encode()))
+    assert without_seal(node.inputs.heard.pending) == expected and node.inputs.heard.sim_seen
+
+
+def armed_truth_node(robot, bus) -> ControllerNode:
+    node = ControllerNode(bus, robot, ControllerConfig(), "truth")
+    node.auto_arm = False
+    bus.publish(channels.ROBOT_STATE, robot_state(robot, 10_000))
+    bus.publish(channels.SIM_TRUTH, truth(robot, 10_000))
+    bus.drain()
+    node.safety.arm(time.monotonic(), "test")
+    node.cycle()
+    bus.drain()
+    return node
+
+
+def step(bus, node, robot, utime: int, sender: Bus | None = None) -> None:
+    """One tick of the robot: its ROBOT_STATE and SIM_TRUTH, then a node cycle."""
+    (sender or bus).publish(channels.ROBOT_STATE, robot_state(robot, utime))
+    (sender or bus).publish(channels.SIM_TRUTH, truth(robot, utime))
+    bus.drain()
+    node.cycle()
+    bus.drain()
+
+
+def test_a_fault_in_the_core_damps_that_tick_and_a_fresh_core_takes_the_next(robot, bus):
+    node = armed_truth_node(robot, bus)
+    out = capture(bus, channels.JOINT_COMMAND, channels.CONTROLLER_STATUS)
+
+    def broken(*_args):
+        raise ZeroDivisionError("a bug in the core")
+    old_core = node.core
+    old_core.step = broken
+    step(bus, node, robot, 11_000)
+    damping = lcmtypes.joint_command_t.decode(out[channels.JOINT_COMMAND][-1])
+    assert damping.state_utime == 11_000 and damping.mode == damping.MODE_DAMPING
+    assert node.safety.state is SafetyState.DAMPING and node.safety.reason.startswith("core fault #1: ZeroDivision")
+    assert node.fault_log.count == 1 and node.core is None
+    step(bus, node, robot, 12_000)  # the next state: control again, with a fresh core
+    assert node.safety.state is SafetyState.ARMED and node.core is not None and node.core is not old_core
+    command = lcmtypes.joint_command_t.decode(out[channels.JOINT_COMMAND][-1])
+    assert command.state_utime == 12_000 and command.mode == command.MODE_TORQUE
+    status = lcmtypes.controller_status_t.decode(out[channels.CONTROLLER_STATUS][-1])
+    assert status.core_faults == 1 and status.safety_state == "armed"
+
+
+def test_a_second_publisher_of_the_state_latches_damping_and_is_named(robot, bus):
+    node = armed_truth_node(robot, bus)
+    intruder = Bus(url="memq://", lc=bus.lc)  # another process on the same bus: its own publisher id
+    for k in range(5):
+        step(bus, node, robot, 11_000 + 1000 * k)
+        intruder.publish(channels.SIM_TRUTH, truth(robot, 500 + 1000 * k))  # a second clock
+        bus.drain()
+        node.cycle()
+    assert node.safety.state is SafetyState.DAMPING and node.safety.latched
+    assert node.safety.reason.startswith("second publisher on SIM_TRUTH: pid ")
+    assert f"publisher {intruder.publisher_id:#x}" in node.safety.reason
+    assert bus.stats[channels.SIM_TRUTH].rejected["foreign"] == 5
+    step(bus, node, robot, 20_000)  # still damping: latched until an ARM
+    assert node.safety.state is SafetyState.DAMPING
+    assert "second publisher" in node._try_arm(time.monotonic(), "test")  # refused while it is heard
+
+
+def test_a_restarted_robot_clock_damps_until_its_new_stream_is_confirmed_then_controls_afresh(robot, bus):
+    node = armed_truth_node(robot, bus)
+    out = capture(bus, channels.JOINT_COMMAND)
+    for k in range(1, 5):
+        step(bus, node, robot, 10_000 + 1000 * k)
+    old_core = node.core
+    time.sleep(0.15)  # the old sim is gone (silent longer than stream.silence)
+    restarted = Bus(url="memq://", lc=bus.lc)  # the sim restarted: a new process, its clock from 0
+    for k in range(60):
+        step(bus, node, robot, 1000 * k, sender=restarted)
+        if k < 50:
+            last = lcmtypes.joint_command_t.decode(out[channels.JOINT_COMMAND][-1])
+            assert last.state_utime == 1000 * k and last.mode == last.MODE_DAMPING, k  # answered, damped
+    assert node.safety.state is SafetyState.ARMED and node.core is not old_core
+    last = lcmtypes.joint_command_t.decode(out[channels.JOINT_COMMAND][-1])
+    assert last.state_utime == 59_000 and last.mode == last.MODE_TORQUE

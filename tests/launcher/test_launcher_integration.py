@@ -257,5 +257,6 @@ def test_another_run_on_the_same_url_is_refused(tmp_path):
         stop(stray)
     assert code == 1
     s = json.loads((out / "summary.json").read_text())
-    assert f"estimator (pid {stray.pid})" in s["error"] and "did not start" in s["error"]
+    assert f"estimator (pid {stray.pid})" in s["error"] and "is in use, nothing was started" in s["error"]
+    assert s["processes"] == {}  # refused before anything started
     assert_no_orphans(url, s)

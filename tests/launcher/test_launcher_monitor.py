@@ -21,8 +21,8 @@ class HandlerBus:
     def __init__(self):
         self.handlers = {}
 
-    def subscribe(self, channel, handler, validate=None):
-        self.handlers[channel] = (handler, validate)
+    def subscribe(self, channel, handler, validate=None, publishers=None):
+        self.handlers[channel] = (handler, validate)  # what a foreign publisher is: tested in test_integrity
 
     def deliver(self, channel, msg):
         handler, validate = self.handlers[channel]
@@ -96,7 +96,8 @@ def test_heartbeats_are_kept_per_pid_and_strangers_are_found():
     bus.deliver(channels.HEARTBEAT, heartbeat("sim", 999, errors=4))  # another run's sim
     bus.deliver(channels.HEARTBEAT, heartbeat("sim", 100, errors=2))
     assert m.heartbeat("sim", 100).last.decode_errors == [2]
-    assert m.strangers({"sim": 100}) == [("sim", 999)]
+    m.our_pids.add(100)
+    assert m.strangers() == [("sim", 999)]
     assert list(m.final_heartbeats({"sim": 100, "controller": 5})) == ["sim"]
 
 

@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import lcm  # noqa: E402
 
+from quickster_hil.integrity import Sealer  # noqa: E402
 from synthetic_stream import BAD_ROBOT_STATE, UNKNOWN_CHANNEL, SyntheticRun  # noqa: E402
 
 
@@ -37,7 +38,7 @@ def main() -> int:
     parser.add_argument("--fall-at-s", type=float, default=None)
     args = parser.parse_args()
     run = SyntheticRun(duration_s=args.duration_s, push_at_s=args.push_at_s, fall_at_s=args.fall_at_s)
-    lc = lcm.LCM(args.lcm_url)
+    lc, sealer = lcm.LCM(args.lcm_url), Sealer()
     sent: Counter = Counter()
     n = run.num_ticks
     bad_ticks = {int((i + 0.5) * n / args.bad) for i in range(args.bad)} if args.bad else set()
@@ -49,7 +50,7 @@ def main() -> int:
             if delay > 0:
                 time.sleep(delay)
         for channel, msg in run.messages(k):
-            lc.publish(channel, msg.encode())
+            lc.publish(channel, sealer.encode(channel, msg))
             sent[channel] += 1
         if k in bad_ticks:
             lc.publish("ROBOT_STATE", BAD_ROBOT_STATE)

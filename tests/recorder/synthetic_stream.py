@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import lcmtypes
 from quickster_hil import channels
+from quickster_hil.integrity import Sealer
 from quickster_hil.robot import load_robot
 
 VX = 0.5  # m/s, commanded and true forward speed while walking
@@ -29,6 +30,9 @@ HEARTBEAT_PERIOD_TICKS = 100
 PROCESSES = ("sim", "estimator", "controller")
 STATE_NAMES = ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z", "foot_l_z", "foot_r_z")
 WEIGHT = 860.0  # N
+
+
+SEALER = Sealer()  # the synthetic run's messages, sealed as one publisher would seal them
 
 
 def controller_tick_ms(k: int) -> float:
@@ -284,7 +288,7 @@ def write_log(run: SyntheticRun, path, bad: int = 0, unknown: int = 0, wall_per_
     log = lcm.EventLog(str(path), "w", overwrite=True)
     for k in range(n):
         wall = WALL_START_US + int(run.utime(k) * wall_per_sim)
-        events = [(ch, msg.encode()) for ch, msg in run.messages(k)]
+        events = [(ch, SEALER.encode(ch, msg)) for ch, msg in run.messages(k)]
         events += [(channels.ROBOT_STATE, BAD_ROBOT_STATE)] * (k in bad_ticks)
         events += [(UNKNOWN_CHANNEL, b"opaque")] * (k in unknown_ticks)
         for channel, data in events:

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from quickster_hil import channels
+from quickster_hil.integrity import Sealer
 from quickster_hil.recorder import paths as P
 from quickster_hil.recorder.core import Converter
 from quickster_hil.recorder.output import close_recording, open_recording
 from rrd_contents import (blueprint_views, chunk_counts, column, rerun_cli, scalar_rows, scalars, static_entities,
                           static_values, temporal_rows, texts)
-from synthetic_stream import STEP_TIME, VX, SyntheticRun, joint_names, steps_after
+from synthetic_stream import SEALER, STEP_TIME, VX, SyntheticRun, joint_names, steps_after
 
 RUN = SyntheticRun(duration_s=4.0, walk_start_s=1.0, push_at_s=2.0, fall_at_s=3.5)
 TRUNCATED = "truncated"
@@ -33,7 +34,8 @@ def bad_payloads(channel: str, events) -> list[bytes]:
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     out = tmp_path_factory.mktemp("core") / "synthetic.rrd"
-    events = [(ch, msg.encode()) for k in range(RUN.num_ticks) for ch, msg in RUN.messages(k)]
+    sealer = Sealer()
+    events = [(ch, sealer.encode(ch, msg)) for k in range(RUN.num_ticks) for ch, msg in RUN.messages(k)]
     rec = open_recording(out)
     converter = Converter(rec)
     for i, (channel, data) in enumerate(events):
@@ -65,7 +67,9 @@ def test_every_message_is_counted_and_bad_ones_skipped(recording):
         assert values[-1] == len(bad)
     assert rows[P.unknown_channel_count("SOMEONE_ELSES_CHANNEL")] == 3
     warnings = [text for _, text in texts(out, P.EVENT_BUS)]
-    assert any("ROBOT_STATE: undecodable message #1" in w for w in warnings)
+    assert any(w.startswith("ROBOT_STATE: message #1 not drawn (") for w in warnings)
+    rejected = converter.stats[channels.ROBOT_STATE].rejected
+    assert sum(rejected.values()) == len(MALFORMED[channels.ROBOT_STATE]) and set(rejected) <= {"crc", "malformed"}
     assert any("unknown channel SOMEONE_ELSES_CHANNEL" in w for w in warnings)
 
 
@@ -81,7 +85,7 @@ def test_unset_messages_of_every_channel_are_recorded_without_errors(tmp_path):
         for channel, msg_type in channels.TYPES.items():
             msg = msg_type()
             msg.utime = 1000 * (k + 1)
-            converter.feed(channel, msg.encode(), receive_time=0.0)
+            converter.feed(channel, SEALER.encode(channel, msg), receive_time=0.0)
     converter.close()
     close_recording(rec)
     assert {c: n["count"] for c, n in converter.counts().items()} == {c: 3 for c in channels.TYPES}
@@ -223,7 +227,7 @@ def _estimate_error(tmp_path, swap: bool) -> tuple[np.ndarray, np.ndarray]:
         if swap:
             tick[i], tick[j] = tick[j], tick[i]
         for channel, msg in tick:
-            converter.feed(channel, msg.encode(), receive_time=0.0)
+            converter.feed(channel, SEALER.encode(channel, msg), receive_time=0.0)
     converter.close()
     close_recording(rec)
     return scalars(out, f"{P.ESTIMATOR}/error/velocity")

@@ -1,12 +1,17 @@
-"""Malformed messages on every subscribed channel, sent during a run, paced by its sim time.
+"""Bad messages on every subscribed channel, sent during a run, paced by its sim time.
 
 Structural kinds (no decoder accepts them): random bytes, truncated, wrong fingerprint.
-Semantic kinds (they decode; the validator of every process that reads the channel rejects them):
-NaN / inf / absurd values, wrong sizes, wrong joint names, bad quaternions, bad enums. Templates
-are the latest real messages of the run (or a valid hand-made one for channels nobody publishes),
-so a mutation that slipped through would be applied at the current tick. Every semantic mutation
-is checked against the processes' validators before it is sent: the fuzzer never sends a valid
-message (a valid DISARM or walking command would change the run).
+Integrity kinds (they decode, with a utime from the start of the run and wrong floats): a copy of
+the run's first real message on the channel with 1-8 bytes flipped after the fingerprint (its
+CRC fails), and an exact replay of an earlier real message (its (publisher, seq) was seen).
+Semantic kinds, sealed as a publisher of their own with a valid CRC (a buggy sender: they decode
+and the validator of every process that reads the channel rejects them): NaN / inf / absurd
+values, wrong sizes, wrong joint names, bad quaternions, bad enums. Semantic templates are the
+latest real messages of the run (or a valid hand-made one for channels nobody publishes), so a
+mutation that slipped through would be applied at the current tick. Every semantic mutation is
+checked against the processes' validators before it is sent: the fuzzer never sends a valid
+message (a valid DISARM or walking command would change the run). `expected_reason` says how
+each process counts what was sent.
 """
 
 from __future__ import annotations
@@ -25,10 +30,14 @@ import lcmtypes
 from controller.messages import CONTROLLER_ARM, arm_request, validate_arm_request
 from quickster_hil import channels, validate
 from quickster_hil.bus import MessageRejected
-from quickster_hil.monitor import check_heartbeat, check_status
+from quickster_hil.integrity import MIN_SIZE, Reason, Sealer
+from quickster_hil.monitor import check_status
+from quickster_hil.validate import heartbeat as check_heartbeat
 from quickster_hil.bus import with_receive_buffer
 
 STRUCTURAL = ("random_bytes", "truncated", "wrong_fingerprint")
+INTEGRITY = ("flipped", "replay")
+REPLAY_KEEP = 200  # real messages per channel kept for replays (the run's first ones)
 UNKNOWN_BODY = "no_such_body"  # the sim rejects disturbances on bodies its model does not have
 JOINT_ARRAYS = {
     channels.ROBOT_STATE: ("q", "qd", "tau_measured"),
@@ -146,6 +155,28 @@ def structural(kind: str, good: bytes, rng) -> bytes:
     return rng.bytes(8) + good[8:]  # wrong fingerprint
 
 
+def flipped(first: bytes, rng) -> bytes:
+    """`first` with 1-8 distinct bytes after the fingerprint changed (XOR with a nonzero byte)."""
+    data = bytearray(first)
+    for i in rng.choice(np.arange(8, len(data)), size=int(rng.integers(1, 9)), replace=False):
+        data[i] ^= int(rng.integers(1, 256))
+    return bytes(data)
+
+
+def expected_reason(kind: str, data: bytes, filters_publishers: bool) -> str:
+    """The integrity.Reason a reader counts a fuzz message under (`filters_publishers`: it believes
+    only its own processes, as the launcher's monitor does, so a buggy sender is foreign to it)."""
+    if kind in ("random_bytes", "wrong_fingerprint"):
+        return Reason.MALFORMED
+    if kind == "truncated":
+        return Reason.MALFORMED if len(data) < MIN_SIZE else Reason.CRC
+    if kind == "flipped":
+        return Reason.CRC
+    if kind == "replay":
+        return Reason.REPLAY
+    return Reason.FOREIGN if filters_publishers else Reason.INVALID
+
+
 def validators(names) -> dict[str, Callable[[object], None]]:
     """What the processes that read each channel check (the sim also checks the body name)."""
     def disturbance(msg) -> None:
@@ -160,33 +191,41 @@ def validators(names) -> dict[str, Callable[[object], None]]:
             CONTROLLER_ARM: validate_arm_request}
 
 
-def handmade_templates() -> dict[str, bytes]:
-    """Valid messages for channels nobody publishes during the run."""
+def handmade_templates(sealer: Sealer) -> dict[str, bytes]:
+    """Valid messages for channels nobody publishes during the run (never sent unchanged)."""
     walk = lcmtypes.walking_command_t()
     push = lcmtypes.sim_disturbance_t()
     push.kind, push.body, push.force_in_world, push.torque_in_world, push.duration = push.KIND_WRENCH, "", \
         [5.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.1
-    return {channels.WALKING_COMMAND: walk.encode(), channels.SIM_DISTURBANCE: push.encode(),
-            CONTROLLER_ARM: arm_request(1, "fuzz", 0).encode()}
+    return {channels.WALKING_COMMAND: sealer.encode(channels.WALKING_COMMAND, walk),
+            channels.SIM_DISTURBANCE: sealer.encode(channels.SIM_DISTURBANCE, push),
+            CONTROLLER_ARM: sealer.encode(CONTROLLER_ARM, arm_request(1, "fuzz", 0))}
 
 
 TYPES = {**channels.TYPES, CONTROLLER_ARM: lcmtypes.controller_arm_t}
 LIVE = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE, channels.JOINT_COMMAND,
-        channels.CONTROLLER_STATUS, channels.HEARTBEAT)
-CHANNELS = LIVE + (channels.WALKING_COMMAND, channels.SIM_DISTURBANCE, CONTROLLER_ARM)
+        channels.CONTROLLER_STATUS, channels.HEARTBEAT, channels.WALKING_COMMAND)  # real traffic to copy
+CHANNELS = LIVE + (channels.SIM_DISTURBANCE, CONTROLLER_ARM)
 
 
 class Fuzzer:
-    """Sends `total` malformed messages spread evenly over sim time [t_start, t_end] s,
-    round-robin over CHANNELS, each of a random kind (structural or the channel's semantic ones)."""
+    """Sends `total` bad messages spread evenly over sim time [t_start, t_end] s, round-robin over
+    CHANNELS, each of a random kind of `kinds` that fits the channel (replays need real traffic).
+    `sent` counts (channel, kind); `reasons[channel]` counts how each sent message is to be
+    rejected, by readers that believe everyone (False) or only their own processes (True)."""
 
-    def __init__(self, url: str, names, total: int, t_start: float, t_end: float, seed: int = 0):
+    def __init__(self, url: str, names, total: int, t_start: float, t_end: float, seed: int = 0,
+                 kinds: tuple[str, ...] = STRUCTURAL + ("semantic",)):
         self.lc = lcm.LCM(with_receive_buffer(url))
         self.rng = np.random.default_rng(seed)
-        self.total, self.t_start, self.t_end = total, t_start, t_end
-        self.templates = handmade_templates()
+        self.total, self.t_start, self.t_end, self.kinds = total, t_start, t_end, kinds
+        self.sealer = Sealer()  # the buggy sender of the semantic kinds
+        self.templates = handmade_templates(self.sealer)
+        self.first = dict(self.templates)  # the first real message of each channel (flipped copies)
+        self.early: dict[str, list[bytes]] = {}  # the run's first real messages (replays)
         self.checks = validators(names)
-        self.sent: Counter = Counter()  # (channel, "structural" | "semantic") -> count
+        self.sent: Counter = Counter()  # (channel, kind) -> count
+        self.reasons: dict[bool, dict[str, Counter]] = {False: {}, True: {}}
         self.sim_utime = -1
         self.own = deque(maxlen=2000)  # what we sent lately: LCM delivers it back to us too
         self.own_set: set[bytes] = set()
@@ -197,6 +236,11 @@ class Fuzzer:
         if data in self.own_set:
             return
         self.templates[channel] = data
+        early = self.early.setdefault(channel, [])
+        if not early:
+            self.first[channel] = data
+        if len(early) < REPLAY_KEEP:
+            early.append(data)
         if channel == channels.SIM_TRUTH:
             self.sim_utime = struct.unpack(">q", data[8:16])[0]
 
@@ -206,24 +250,38 @@ class Fuzzer:
         fraction = min(1.0, max(0.0, (self.sim_utime * 1e-6 - self.t_start) / (self.t_end - self.t_start)))
         return int(round(self.total * fraction)) - sum(self.sent.values())
 
+    def _kinds_for(self, channel: str) -> list[str]:
+        kinds = [k for k in self.kinds if k != "semantic" and (k != "replay" or channel in self.early)]
+        return kinds + (list(semantic_kinds(channel)) if "semantic" in self.kinds else [])
+
     def send_one(self, channel: str) -> None:
-        good = self.templates[channel]
-        kinds = STRUCTURAL + semantic_kinds(channel)
+        kinds = self._kinds_for(channel)
         kind = kinds[int(self.rng.integers(0, len(kinds)))]
-        if kind in STRUCTURAL:
-            data = structural(kind, good, self.rng)
-            self._assert_undecodable(channel, data)
-        else:
-            msg = TYPES[channel].decode(good)
-            mutate(channel, kind, msg, self.rng)
-            data = msg.encode()
-            self._assert_rejected(channel, data, kind)
+        data = self._make(channel, kind)
         if len(self.own) == self.own.maxlen:
             self.own_set.discard(self.own[0])
         self.own.append(data)
         self.own_set.add(data)
         self.lc.publish(channel, data)
-        self.sent[(channel, "structural" if kind in STRUCTURAL else "semantic")] += 1
+        self.sent[(channel, kind if kind in STRUCTURAL + INTEGRITY else "semantic")] += 1
+        for filters in (False, True):
+            reason = expected_reason(kind if kind in STRUCTURAL + INTEGRITY else "semantic", data, filters)
+            self.reasons[filters].setdefault(channel, Counter())[reason] += 1
+
+    def _make(self, channel: str, kind: str) -> bytes:
+        if kind in STRUCTURAL:
+            data = structural(kind, self.templates[channel], self.rng)
+            self._assert_undecodable(channel, data)
+            return data
+        if kind == "flipped":
+            return flipped(self.first[channel], self.rng)
+        if kind == "replay":
+            early = self.early[channel]
+            return early[int(self.rng.integers(0, len(early)))]
+        msg = TYPES[channel].decode(self.templates[channel])
+        mutate(channel, kind, msg, self.rng)
+        self._assert_rejected(channel, msg, kind)
+        return self.sealer.encode(channel, msg)
 
     def _assert_undecodable(self, channel: str, data: bytes) -> None:
         try:
@@ -232,9 +290,9 @@ class Fuzzer:
             return
         raise AssertionError(f"fuzzer bug: a structural {channel} message decodes")
 
-    def _assert_rejected(self, channel: str, data: bytes, kind: str) -> None:
+    def _assert_rejected(self, channel: str, msg, kind: str) -> None:
         try:
-            self.checks[channel](TYPES[channel].decode(data))
+            self.checks[channel](msg)
         except MessageRejected:
             return
         raise AssertionError(f"fuzzer bug: a {kind} {channel} message passes validation")
@@ -254,3 +312,7 @@ class Fuzzer:
 
     def sent_on(self, channel: str, what: str | None = None) -> int:
         return sum(n for (ch, w), n in self.sent.items() if ch == channel and (what is None or w == what))
+
+    def expected(self, channel: str, filters_publishers: bool = False) -> dict[str, int]:
+        """{reason: count} a reader of `channel` should report for what was sent."""
+        return dict(self.reasons[filters_publishers].get(channel, {}))

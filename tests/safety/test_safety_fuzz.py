@@ -1,93 +1,141 @@
-"""Fuzz: 10 000 malformed messages over every subscribed channel during a 10 s standing run and a
-10 s walking run (0.5 m/s) of the full stack (real processes, real LCM, own port each).
+"""Fuzz: a 20 s walk at 0.5 m/s on the estimator of the full stack (real processes, real LCM, own
+port) while a fuzzer sends 700 bad messages per second of sim time for 15 s over every subscribed
+channel: byte-flipped copies of the run's first real messages (they decode, with a utime from the
+start and wrong floats), exact replays of earlier real messages, truncations, random bytes, wrong
+fingerprints, and NaN / absurd / mis-sized messages from a buggy sender of its own.
 
-No process dies, the robot does not fall, and every bad message is counted: each process that
-reads a channel reports (final heartbeat) exactly as many decode errors on it as were sent. The
-recorder only counts what does not decode (it does not validate, see the report), so for it the
-expected count is the structural messages on the channels it knows (channels.TYPES).
+No process dies, the robot does not fall and walks at the commanded speed, the controller never
+leaves ARMED, and every bad message is counted by its reason by every process that reads its
+channel (final heartbeats) and by the launcher; nothing corrupted reaches summary.json.
 """
 
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
 from controller.messages import CONTROLLER_ARM
-from fuzzer import CHANNELS, Fuzzer
+from fuzzer import CHANNELS, INTEGRITY, STRUCTURAL, Fuzzer
 from helpers.procs import fresh_url, stop
 from quickster_hil import channels
+from quickster_hil.integrity import Reason
 from quickster_hil.robot import load_robot
-from safety_support import decoded, errors_of, events, final_heartbeats, launch, log_tail, run_argv
+from safety_support import decoded, events, final_heartbeats, launch, log_tail, run_argv
 
 pytestmark = pytest.mark.integration
 
-TOTAL = 10_000
+DURATION_S, FUZZ_FROM_S, FUZZ_TO_S, RATE = 20.0, 3.0, 18.0, 700  # s, s, s, messages per s of sim time
+TOTAL = int(RATE * (FUZZ_TO_S - FUZZ_FROM_S))
+FUZZ_REASONS = (Reason.MALFORMED, Reason.CRC, Reason.INVALID, Reason.REPLAY, Reason.FOREIGN)
 READERS = {  # process -> the channels it subscribes to and validates
     "sim": (channels.JOINT_COMMAND, channels.SIM_DISTURBANCE),
     "estimator": (channels.ROBOT_STATE,),
     "controller": (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE, channels.WALKING_COMMAND,
-                   CONTROLLER_ARM),
+                   CONTROLLER_ARM, channels.HEARTBEAT),
 }
-LAUNCHER_FULL = (channels.CONTROLLER_STATUS, channels.HEARTBEAT)  # every fuzz kind rejected by the monitor
-LAUNCHER_LIGHT = (channels.SIM_TRUTH, channels.STATE_ESTIMATE)  # only the fields it keeps are checked
+LAUNCHER_OWN_ONLY = (channels.SIM_TRUTH, channels.STATE_ESTIMATE, channels.CONTROLLER_STATUS)  # believes its children
+RECORDER_GATED = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.STATE_ESTIMATE, channels.CONTROLLER_STATUS,
+                  channels.JOINT_COMMAND)  # one stream each: a second sender is counted, not drawn
 
 
-def fuzzed_run(tmp_path, scenario: str, *extra: str):
-    url, out = fresh_url(), tmp_path / "run"
+@pytest.fixture(scope="module")
+def fuzzed_walk(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("fuzz")
+    url, out = fresh_url(), tmp / "run"
     names = load_robot().config.joint_names
-    fuzz = Fuzzer(url, names, TOTAL, t_start=0.5, t_end=9.0, seed=7)
-    proc = launch(run_argv(url, out, scenario, "--duration", "10", *extra), tmp_path / "launcher.log")
+    fuzz = Fuzzer(url, names, TOTAL, t_start=FUZZ_FROM_S, t_end=FUZZ_TO_S, seed=7,
+                  kinds=STRUCTURAL + INTEGRITY + ("semantic",))
+    proc = launch(run_argv(url, out, "walk", "--vx", "0.5", "--duration", str(DURATION_S)), tmp / "launcher.log")
     try:
-        fuzz.run_while(lambda: proc.poll() is None, timeout_s=900.0)
+        fuzz.run_while(lambda: proc.poll() is None, timeout_s=1500.0)
         code = proc.wait(timeout=5)
     finally:
         stop(proc)
-    summary = json.loads((out / "summary.json").read_text())
-    return code, summary, out, fuzz
+    return code, json.loads((out / "summary.json").read_text()), out, fuzz, tmp
 
 
-def check_counts(summary: dict, out, fuzz: Fuzzer) -> None:
-    assert sum(fuzz.sent.values()) == TOTAL
-    assert all(fuzz.sent_on(ch) >= TOTAL // len(CHANNELS) for ch in CHANNELS)
+def fuzz_counts(reported: dict[str, int]) -> dict[str, int]:
+    """The reasons a fuzz message can be counted under (normal traffic adds repeats)."""
+    return {r: n for r, n in reported.items() if r in FUZZ_REASONS and n}
+
+
+def rejections_of(beat) -> dict[str, dict[str, int]]:
+    out: dict[str, dict[str, int]] = {}
+    for ch, reason, n in zip(beat.rejection_channel, beat.rejection_reason, beat.rejection_count):
+        out.setdefault(ch, {})[reason] = n
+    return out
+
+
+def test_the_walk_goes_on_untouched(fuzzed_walk, record_property):
+    code, s, out, fuzz, tmp = fuzzed_walk
+    record_property("measured", f"{sum(fuzz.sent.values())} bad messages: fell={s['fell']}, achieved vx "
+                                f"{s['achieved']['vx']:.3f} vy {s['achieved']['vy']:.3f} yaw {s['achieved']['yaw_rate']:.3f}, "
+                                f"steps {s['steps']}, controller {[c['state'] for c in s['controller_safety']]}")
+    assert code == 0, (tmp / "launcher.log").read_text()[-3000:]
+    assert sum(fuzz.sent.values()) == TOTAL and all(fuzz.sent_on(ch) >= TOTAL // len(CHANNELS) for ch in CHANNELS)
+    assert s["outcome"] == "completed" and s["fell"] is False, s["fall_time_s"]
+    assert s["achieved"]["vx"] == pytest.approx(0.5, abs=0.05), s["achieved"]
+    assert abs(s["achieved"]["vy"]) <= 0.05 and abs(s["achieved"]["yaw_rate"]) <= 0.05, s["achieved"]
+    assert s["clean_shutdown"] is True, {n: (p["exit"], p["stopped_by"]) for n, p in s["processes"].items()}
+    assert [e for e in s["process_events"] if e["event"] == "died"] == []
+    assert {c["state"] for c in s["controller_safety"]} == {"armed"}, log_tail(out, "controller")
+    for name in ("sim", "estimator", "controller", "recorder"):
+        assert "Traceback" not in log_tail(out, name, 100000), name
+
+
+def test_nothing_corrupted_reaches_the_summary(fuzzed_walk):
+    _, s, _, _, _ = fuzzed_walk
+
+    def numbers(value):
+        if isinstance(value, dict):
+            for v in value.values():
+                yield from numbers(v)
+        elif isinstance(value, list):
+            for v in value:
+                yield from numbers(v)
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield value
+    assert all(math.isfinite(v) for v in numbers(s))
+    assert 20 <= s["steps"] <= 40  # ~0.58 s steps over ~17 s of walking
+    assert all(0.0 <= c["t_s"] <= DURATION_S for c in s["controller_safety"])
+    assert s["sim_time_s"] == pytest.approx(DURATION_S, abs=0.01)
+    assert s["estimator_error"]["position_rms_m"] < 0.1 and s["estimator_error"]["velocity_rms_mps"] < 0.1
+    assert max(t["max"] for t in s["timing_ms"].values() if t["max"] is not None) < 1000.0
+
+
+def test_every_bad_message_is_counted_by_its_reason(fuzzed_walk):
+    _, s, out, fuzz, _ = fuzzed_walk
     beats = final_heartbeats(events(out / "log.lcm"))
     for process, read in READERS.items():
         assert beats[process].status == "exiting", (process, beats[process].status)
-        errors = errors_of(beats[process])
-        assert {ch: errors.get(ch) for ch in read} == {ch: fuzz.sent_on(ch) for ch in read}, process
-    recorder = errors_of(beats["recorder"])
-    assert {ch: recorder.get(ch, 0) for ch in CHANNELS} == \
-        {ch: fuzz.sent_on(ch, "structural") if ch in channels.TYPES else 0 for ch in CHANNELS}
-    # The launcher reads 3 channels at 1 kHz and lags on a loaded machine; LCM's default queue of
-    # 30 messages per subscription (quickster_hil/bus.py does not raise it) then drops some.
-    launcher = summary["launcher_decode_errors"]
-    for ch in LAUNCHER_FULL:
-        assert 0.9 * fuzz.sent_on(ch) <= launcher[ch] <= fuzz.sent_on(ch), ch
-    for ch in LAUNCHER_LIGHT:
-        assert 0.9 * fuzz.sent_on(ch, "structural") <= launcher[ch] <= fuzz.sent_on(ch), ch
+        reported = rejections_of(beats[process])
+        for ch in read:
+            assert fuzz_counts(reported.get(ch, {})) == fuzz.expected(ch), (process, ch)
+        assert s["rejected"][process] == reported
+    recorder = rejections_of(beats["recorder"])
+    for ch in channels.TYPES:
+        expected = fuzz.expected(ch)
+        if ch not in RECORDER_GATED:
+            expected.pop(Reason.INVALID, None)  # drawn: the recorder records what was on the bus
+        else:
+            expected[Reason.FOREIGN] = expected.pop(Reason.INVALID, 0)
+        assert fuzz_counts(recorder.get(ch, {})) == {r: n for r, n in expected.items() if n}, ch
+    launcher = s["rejected"]["launcher"]
+    for ch in LAUNCHER_OWN_ONLY + (channels.HEARTBEAT,):
+        assert fuzz_counts(launcher.get(ch, {})) == fuzz.expected(ch, ch in LAUNCHER_OWN_ONLY), ch
     for ch in CHANNELS:  # summary.json `messages`: the sum over the processes' final heartbeats
-        expected = sum(errors_of(b).get(ch, 0) for b in beats.values())
-        assert summary["messages"][ch]["decode_errors"] == expected, ch
+        expected = sum(dict(zip(b.channel, b.decode_errors)).get(ch, 0) for b in beats.values())
+        assert s["messages"][ch]["decode_errors"] == expected, ch
 
 
-@pytest.mark.parametrize("scenario, extra", [("stand", ()), ("walk", ("--vx", "0.5"))], ids=["stand", "walk"])
-def test_malformed_messages_are_counted_and_change_nothing(tmp_path, scenario, extra):
-    code, s, out, fuzz = fuzzed_run(tmp_path, scenario, *extra)
-    assert code == 0, (tmp_path / "launcher.log").read_text()
-    assert s["outcome"] == "completed" and s["fell"] is False, s["fall_time_s"]
-    assert s["clean_shutdown"] is True, {n: (p["exit"], p["stopped_by"]) for n, p in s["processes"].items()}
-    assert [e["event"] for e in s["process_events"] if e["event"] == "died"] == []
-    if scenario == "walk":
-        assert s["achieved"]["vx"] == pytest.approx(0.5, abs=0.1)
-    assert {c["state"] for c in s["controller_safety"]} == {"armed"}, log_tail(out, "controller")
-    check_counts(s, out, fuzz)
-    check_clean_shutdown(out)
-
-
-def check_clean_shutdown(out) -> None:
+def test_a_clean_shutdown_leaves_a_whole_log_and_recording(fuzzed_walk):
     """SIGINT: the controller's last commands are damping, the log and the recording are whole."""
+    _, _, out, _, _ = fuzzed_walk
     log = events(out / "log.lcm")  # readable to the end
-    commands = [c for c in decoded(log, channels.JOINT_COMMAND) if c.num_joints == len(load_robot().config.joint_names)]
+    names = load_robot().config.joint_names
+    commands = [c for c in decoded(log, channels.JOINT_COMMAND) if c.num_joints == len(names)]
     assert {c.mode for c in commands[-20:]} == {commands[-1].MODE_DAMPING}
     assert "sent damping for 50 cycles" in log_tail(out, "controller", 40)
     assert (out / "recording.rrd").stat().st_size > 100_000

@@ -150,13 +150,30 @@ def test_a_fall_is_latched_until_the_next_arm():
     assert m.state is SafetyState.ARMED and not m.latched and m.take_reinit()
 
 
-def test_a_robot_clock_that_goes_back_holds_until_states_of_the_new_clock_come():
+def test_a_restarted_robot_clock_damps_until_states_of_the_new_clock_come_then_starts_afresh():
     m = armed()
     m.observe_robot_state(400 * MS)
     assert m.on_state(400 * MS, 0.0, True, "ok", "")
-    m.observe_robot_state(2 * MS)  # restarted
-    assert m.state is SafetyState.HOLD and m.reason.startswith("robot clock went backwards")
-    assert m.on_state(2 * MS, 0.0, True, "ok", "")
+    m.take_reinit()
+    m.robot_restarted(52 * MS, "clock restarted at 0.002 s (50 ms confirmed)")  # the node's stream gate
+    assert m.state is SafetyState.DAMPING and m.reason.startswith("robot restarted: clock restarted")
+    assert not m.latched and m.action() is Action.DAMP
+    assert m.on_state(52 * MS, 0.0, True, "ok", "")
+    assert m.state is SafetyState.ARMED and m.take_reinit()  # a fresh core
+
+
+def test_a_fault_damps_and_a_latched_one_needs_an_arm():
+    m = armed()
+    m.observe_robot_state(1 * MS)
+    m.fault("core fault #1: ZeroDivisionError")
+    assert m.state is SafetyState.DAMPING and not m.latched
+    assert m.on_state(1 * MS, 0.0, True, "ok", "") and m.state is SafetyState.ARMED and m.take_reinit()
+    m.fault("second publisher on ROBOT_STATE", latch=True)
+    m.observe_robot_state(2 * MS)
+    assert not m.on_state(2 * MS, 0.0, True, "ok", "") and m.state is SafetyState.DAMPING
+    m.fault("core fault #2")  # an unlatched fault does not unlatch (nor replace) the reason
+    assert m.reason == "second publisher on ROBOT_STATE"
+    m.arm(0.0, "re-armed")
     assert m.state is SafetyState.ARMED
 
 

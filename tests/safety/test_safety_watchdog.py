@@ -99,7 +99,7 @@ class RecordingBus:
         self.published: list[tuple[str, object]] = []
         self.handlers = {}
 
-    def subscribe(self, channel, handler, validate=None, msg_type=None):
+    def subscribe(self, channel, handler, validate=None, msg_type=None, **_gate):
         self.handlers[channel] = (handler, validate)
 
     def publish(self, channel, msg):

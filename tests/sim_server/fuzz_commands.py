@@ -1,4 +1,5 @@
-"""Malformed JOINT_COMMAND payloads, every one of which the sim must count and drop."""
+"""Malformed JOINT_COMMAND payloads, every one of which the sim must count and drop: structural
+ones, and semantic ones sealed with a valid CRC by a publisher of their own (a buggy sender)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,9 @@ import math
 import numpy as np
 
 from helpers.pd_responder import make_command
+from quickster_hil.integrity import Sealer
+
+SENDER = Sealer()
 
 KINDS = ("random_bytes", "truncated", "wrong_fingerprint", "wrong_joint_count", "nan", "inf",
          "wrong_names", "absurd_torque", "negative_gain", "bad_mode")
@@ -19,7 +23,7 @@ def malformed(kind: str, names, posture, state_utime: int, rng: np.random.Genera
     cmd.utime = cmd.state_utime = state_utime
     if kind == "random_bytes":
         return rng.bytes(int(rng.integers(0, 3000)))
-    good = cmd.encode()
+    good = SENDER.encode("JOINT_COMMAND", cmd)
     if kind == "truncated":
         return good[:int(rng.integers(0, len(good)))]
     if kind == "wrong_fingerprint":
@@ -43,4 +47,4 @@ def malformed(kind: str, names, posture, state_utime: int, rng: np.random.Genera
         cmd.kd[int(rng.integers(0, len(names)))] = -1.0
     elif kind == "bad_mode":
         cmd.mode = 7
-    return cmd.encode()
+    return SENDER.encode("JOINT_COMMAND", cmd)

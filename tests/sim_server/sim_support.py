@@ -80,13 +80,19 @@ class Listener:
         return [msg_type.decode(data) for _, data in self.messages[channel]]
 
     def raw_at(self, channel: str, utime: int) -> bytes:
-        """The last message of `channel` with this utime (raw bytes, for exact comparison)."""
+        """The last message of `channel` with this utime, for exact comparison: its raw bytes
+        without the seal (publisher id, seq and CRC differ from run to run by design)."""
         found = [data for _, data in self.messages[channel] if utime_of(data) == utime]
         assert found, f"no {channel} message at utime {utime}"
-        return found[-1]
+        return unsealed(found[-1])
 
     def sim_heartbeats(self) -> list[lcmtypes.heartbeat_t]:
         return [hb for hb in self.decoded(channels.HEARTBEAT) if hb.process == "sim"]
+
+
+def unsealed(data: bytes) -> bytes:
+    """An encoded message with its publisher id, seq and CRC zeroed (quickster_hil.integrity)."""
+    return data[:16] + bytes(16) + data[32:-4] + bytes(4)
 
 
 def utime_of(data: bytes) -> int:

@@ -12,6 +12,7 @@ from fuzz_commands import KINDS, malformed
 from helpers.pd_responder import make_command
 from helpers.procs import fresh_url, started
 from quickster_hil import channels
+from quickster_hil.integrity import Sealer
 from quickster_hil.robot import load_robot
 from sim_support import PATIENT, Listener, channel_counts, responder_argv, sim_argv, utime_of
 
@@ -19,6 +20,7 @@ pytestmark = pytest.mark.integration
 
 LISTEN = (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.HEARTBEAT)
 T_COMPARE_UTIME = 2_000_000  # µs: the clean run ends here; the fuzzed run passes through it
+SENDER = Sealer()  # the test's own commands and disturbances, sealed as a controller's would be
 
 
 def run_with_responder(tmp_path, name: str, duration: float, during=None):
@@ -91,7 +93,7 @@ class PausableResponder:
     def _on_message(self, channel: str, data: bytes) -> None:
         if channel == channels.ROBOT_STATE and not self.paused:
             self.cmd.utime = self.cmd.state_utime = utime_of(data)
-            self.listener.lc.publish(channels.JOINT_COMMAND, self.cmd.encode())
+            self.listener.lc.publish(channels.JOINT_COMMAND, SENDER.encode(channels.JOINT_COMMAND, self.cmd))
             self.last_answered = self.cmd.state_utime
 
 
@@ -164,8 +166,9 @@ def test_pushes_land_at_their_sim_time_and_sigterm_stops_cleanly(tmp_path):
             started(sim_argv(url, *PATIENT), tmp_path / "sim.log") as sim:
         listener.pump_until(lambda: latest_state_utime(listener) > 0, 30.0, "the sim to step")
         assert latest_state_utime(listener) < 400_000
-        listener.lc.publish(channels.SIM_DISTURBANCE, push(500_000).encode())
-        listener.lc.publish(channels.SIM_DISTURBANCE, push(500_000, body="no_such_body").encode())
+        listener.lc.publish(channels.SIM_DISTURBANCE, SENDER.encode(channels.SIM_DISTURBANCE, push(500_000)))
+        listener.lc.publish(channels.SIM_DISTURBANCE,
+                            SENDER.encode(channels.SIM_DISTURBANCE, push(500_000, body="no_such_body")))
         listener.pump_until(lambda: latest_state_utime(listener) >= 700_000, 30.0, "t = 0.7 s")
         sim.terminate()
         assert listener.pump_until_exit(sim, 10.0) == 0
