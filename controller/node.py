@@ -120,6 +120,8 @@ class ControllerNode:
             if channel == channels.ROBOT_STATE:
                 rs = self.inputs.heard.robot_state
                 self.safety.robot_restarted(rs.utime if rs is not None else 0, why)
+                if self.arming.kind(time.monotonic()) is BusKind.ROBOT and self.safety.state is not SafetyState.DISARMED:
+                    self.safety.disarm(f"robot restarted ({why}): arm again")  # a driver restart is not ours to undo
                 self.acted_utime, self.answered_utime, self.q_hold = -1, None, None
         for channel, conflict in self.inputs.conflicts():
             key = (channel, conflict.publisher_id)

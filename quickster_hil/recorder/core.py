@@ -14,8 +14,7 @@ Receive times are kept in the per-channel statistics only (they differ between t
 and lcm-logger, so logging them would make the live and rebuilt recordings differ).
 
 Integrity: a message that fails its CRC, repeats a (publisher, seq), or on a robot-clock channel
-(or JOINT_COMMAND, by the state it answers) comes from a second publisher, or repeats its last
-utime (a command re-sent for a repeated state is drawn), is not drawn. It stays in the LCM log;
+(or JOINT_COMMAND, by the state it answers) comes from a second live publisher, is not drawn. It stays in the LCM log;
 the recording counts it per reason (/bus/rejected/CHANNEL/REASON) and flags it with an event.
 """
 
@@ -31,7 +30,7 @@ from quickster_hil import channels, integrity
 from quickster_hil.bus import ChannelStats
 from quickster_hil.codec import codec_for
 from quickster_hil.integrity import Reason, ReplayGuard
-from quickster_hil.streams import ACCEPT, StreamGate
+from quickster_hil.streams import StreamGate
 from quickster_hil.model import RobotModel, load_model
 from quickster_hil.recorder import control_channels, paths, robot_channels
 from quickster_hil.recorder.context import Context, make_context
@@ -98,7 +97,7 @@ class Converter:
         except Exception as exc:  # noqa: BLE001 - any failure to decode is a bad message
             self._bad(channel, stats, Reason.MALFORMED, f"{type(exc).__name__}: {exc}")
             return
-        reason = self._screen(channel, msg, receive_time)
+        reason = self._screen(channel, msg, receive_time, stats)
         if reason:
             self._bad(channel, stats, reason, f"publisher {msg.publisher_id:#x}, seq {msg.seq}, utime {msg.utime}")
             return
@@ -134,8 +133,10 @@ class Converter:
         if count == 1:
             self.ctx.events.text(paths.EVENT_BUS, self.bus_utime, f"unknown channel {channel} (counted, not decoded)")
 
-    def _screen(self, channel: str, msg, receive_time: float) -> str:
-        """'' if the message is drawn, else the Reason it is only counted and flagged."""
+    def _screen(self, channel: str, msg, receive_time: float, stats: ChannelStats) -> str:
+        """'' if the message is drawn, else the Reason it is only counted and flagged. Of one
+        stream's messages a repeated utime is drawn (a lockstep sim's re-sent tick, a second
+        status for one tick) and a restarted clock's are drawn and counted as `pending`."""
         if msg.publisher_id == 0:
             return Reason.UNSIGNED
         if not self.replays.setdefault(channel, ReplayGuard()).fresh(msg.publisher_id, msg.seq):
@@ -145,9 +146,9 @@ class Converter:
             return ""
         utime = msg.state_utime if channel == channels.JOINT_COMMAND else msg.utime
         verdict = gate.offer(msg.publisher_id, utime, receive_time)
-        if verdict == ACCEPT or (verdict == Reason.REPEAT and channel == channels.JOINT_COMMAND):
-            return ""
-        return verdict
+        if verdict == Reason.PENDING:
+            stats.rejected[Reason.PENDING] += 1
+        return Reason.FOREIGN if verdict == Reason.FOREIGN else ""
 
     def _bad(self, channel: str, stats: ChannelStats, reason: str, detail: str) -> None:
         stats.rejected[reason] += 1

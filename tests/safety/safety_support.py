@@ -11,7 +11,8 @@ import lcm
 
 import lcmtypes
 from helpers.procs import ROOT, quickster, stop
-from quickster_hil import channels
+from quickster_hil import channels, integrity
+from quickster_hil.integrity import ReplayGuard
 
 SAFE_STATES = ("hold", "damping")
 
@@ -47,14 +48,16 @@ def events(log_path: Path) -> list:
 
 
 def decoded(log: list, channel: str) -> list:
-    msg_type = channels.TYPES[channel]
+    """The messages of `channel` in the log that are whole (their CRC holds) and not replays: what
+    the stack itself believed (a fuzzed run's log holds corrupted copies that still decode)."""
+    msg_type, guard = channels.TYPES[channel], ReplayGuard(capacity=1024)
     out = []
     for event in log:
-        if event.channel == channel:
-            try:
-                out.append(msg_type.decode(event.data))
-            except Exception:  # noqa: BLE001 - fuzz traffic in the log
-                continue
+        if event.channel != channel or integrity.check(event.data, msg_type._get_packed_fingerprint()):
+            continue
+        _, publisher, seq = integrity.header(event.data)
+        if guard.fresh(publisher, seq):
+            out.append(msg_type.decode(event.data))
     return out
 
 
