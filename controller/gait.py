@@ -3,7 +3,10 @@
 Pure: inputs are time, the walking command and contact flags; outputs a `GaitPhase`. A step
 starts at a touchdown: double support for T_ds, then single support on the new stance foot
 while the other swings for T_ss; touchdown ends it (contact after `early_contact_fraction`
-of the swing, or past T_ss + max_extension at the latest). T = T_ds + T_ss.
+of the swing, or past T_ss + max_extension at the latest). T = T_ds + T_ss. Once the swing
+foot has lifted, the phase is single support until touchdown, whatever the time: double
+support (which holds both feet) never follows a lift-off without a touchdown between them.
+Time is expected not to go backwards (the core restarts the machine when it does, `restart`).
 """
 
 from __future__ import annotations
@@ -146,10 +149,24 @@ class GaitStateMachine:
             return self._walk(t, speed_is_zero, contact)
         return self._phase(t)
 
+    def restart(self, t: float, stance: str | None = None, double_support: bool = True,
+                t_swing: float = 0.0, swing_duration: float | None = None) -> None:
+        """Start from a robot found at time t (controller.catch): STAND (stance None), or WALK on
+        `stance`, at the start of double support or t_swing [s] into a swing of T_ss = swing_duration."""
+        self.stop_requested = False
+        if stance is None:
+            self._enter(Mode.STAND, t)
+            self.stance, self.in_swing = None, False
+            return
+        self._enter(Mode.WALK, t)
+        self.stance, self.in_swing = stance, not double_support
+        self.swing_duration = self.config.swing_duration if swing_duration is None else swing_duration
+        self.t_step_start = t if double_support else t - self.config.T_ds - t_swing
+
     def _walk(self, t: float, speed_is_zero: bool, contact: dict[str, bool]) -> GaitPhase:
         c = self.config
         t_swing = t - self.t_step_start - c.T_ds
-        if t_swing < 0:
+        if t_swing < 0 and not self.in_swing:
             return self._phase(t)
         lift_off = not self.in_swing
         if lift_off:
@@ -175,6 +192,6 @@ class GaitStateMachine:
             return GaitPhase(self.mode, self.stance, True, t - self.t_mode_start, 0.0, self.step_count,
                              self.swing_duration, c.T_ds, touchdown, lift_off)
         t_step = t - self.t_step_start
-        ds = t_step < c.T_ds
+        ds = not self.in_swing  # the swing foot is down: both feet held
         return GaitPhase(Mode.WALK, self.stance, ds, t_step, max(0.0, t_step - c.T_ds),
                          self.step_count, self.swing_duration, c.T_ds, touchdown, lift_off)

@@ -82,3 +82,33 @@ def test_command_slew_and_limits():
 def test_the_widest_step_must_exceed_the_narrowest(widths):
     with pytest.raises(ConfigError, match="gait.max_step_width"):
         GaitConfig(min_step_width=widths[0], max_step_width=widths[1])
+
+
+def test_after_lift_off_the_gait_is_in_single_support_until_touchdown_whatever_the_time():
+    """Double support holds both feet, and the swing foot's hold goes at lift-off: a time before
+    the step's start (a clock that went backwards) must not bring double support back."""
+    gait = GaitStateMachine(GaitConfig(), SwingConfig())
+    gait.restart(10.0, "left", double_support=True, swing_duration=0.55)
+    both = {"left": True, "right": True}
+    assert gait.update(10.0, True, False, "left", both).double_support
+    assert not gait.update(10.1, True, False, "left", {"left": True, "right": False}).double_support
+    for t in (10.05, 10.0, 9.0, 10.1):
+        phase = gait.update(t, True, False, "left", {"left": True, "right": False})
+        assert phase.mode is Mode.WALK and not phase.double_support and phase.stance == "left"
+
+
+def test_a_restart_mid_swing_lands_on_contact_after_the_early_fraction():
+    gait = GaitStateMachine(GaitConfig(), SwingConfig())
+    gait.restart(5.0, "right", double_support=False, t_swing=0.3, swing_duration=0.5)
+    phase = gait.update(5.0, True, False, "left", {"left": False, "right": True})
+    assert (phase.mode, phase.stance, phase.double_support, phase.lift_off) == (Mode.WALK, "right", False, False)
+    assert phase.t_swing == pytest.approx(0.3) and phase.swing_duration == 0.5
+    phase = gait.update(5.01, True, False, "left", {"left": True, "right": True})  # 0.31 s ≥ 0.5 T_ss
+    assert phase.touchdown and phase.stance == "left" and phase.double_support
+
+
+def test_a_restart_at_rest_stands_and_a_walk_request_starts_the_weight_shift():
+    gait = GaitStateMachine(GaitConfig(), SwingConfig())
+    gait.restart(5.0)
+    assert gait.update(5.001, False, True, "left", {"left": True, "right": True}).mode is Mode.STAND
+    assert gait.update(5.002, True, True, "left", {"left": True, "right": True}).mode is Mode.START
