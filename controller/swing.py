@@ -126,6 +126,7 @@ class SwingTrajectory:
     """One swing: from lift-off at t = 0 to touchdown at t = duration (times relative to swing)."""
 
     MIN_HORIZON = 0.02  # s, never re-plan over a shorter horizon (accelerations would blow up)
+    MIN_RISE = 0.05  # s, a caught swing rises to its apex only if that is at least this far away
 
     def __init__(self, config: SwingConfig, p_start: np.ndarray, yaw_start: float, duration: float,
                  vx: float = 0.0):
@@ -143,6 +144,25 @@ class SwingTrajectory:
         self._z_t0, self._z_descending = 0.0, False
         self.target = np.array([self.p_start[0], self.p_start[1], self.p_start[2], yaw_start])
         self.released = False  # the frozen target was let go (SwingConfig.release_distance)
+
+    @classmethod
+    def caught(cls, config: SwingConfig, p_foot: np.ndarray, v_foot: np.ndarray, yaw: float, yaw_rate: float,
+               z_floor: float, duration: float, t: float, vx: float = 0.0) -> "SwingTrajectory":
+        """A swing taken over at swing time t (controller.catch) with the foot at p_foot, moving at
+        v_foot [m, m/s, world], yaw and yaw rate [rad, rad/s]: x, y and yaw are re-planned from the
+        foot's (p, v, a = 0) on the first update; the height rises from (z, ż) to the apex
+        z_floor + h at rest at mid-swing, or, from mid-swing on or above the apex, descends."""
+        swing = cls(config, p_foot, yaw, duration, vx)
+        start, rate = np.array([p_foot[0], p_foot[1], yaw]), np.array([v_foot[0], v_foot[1], yaw_rate])
+        swing._xy_yaw = np.vstack([start, rate, np.zeros((4, 3))])  # p(τ) = p + v τ about τ = 0 at t
+        swing._t_plan, swing._horizon = t, duration - t
+        z, vz, apex = float(p_foot[2]), float(v_foot[2]), z_floor + swing.height
+        to_apex = 0.5 * duration - t
+        swing._z_t0, swing._z_descending = t, not (to_apex >= cls.MIN_RISE and z < apex)
+        swing._z = (np.array([z, vz, 0.0, 0.0, 0.0, 0.0]) if swing._z_descending
+                    else quintic(z, vz, 0.0, apex, 0.0, 0.0, to_apex))
+        swing.released = t >= config.freeze_fraction * duration  # no frozen target to keep
+        return swing
 
     def speed_up(self, t: float) -> None:
         """Shorten the swing to land as soon as allowed (never lengthens it)."""

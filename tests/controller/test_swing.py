@@ -168,3 +168,26 @@ def test_release_distance_must_be_positive(bad):
 def test_apex_heights_and_their_speeds_are_checked(bad):
     with pytest.raises(ConfigError, match="swing.(height|fast_height_speeds)"):
         SwingConfig(**bad)
+
+
+def caught(t: float, z: float, vz: float, duration: float = 0.55) -> tuple[SwingTrajectory, list]:
+    p, v = np.array([0.1, -0.12, z]), np.array([0.8, 0.05, vz])
+    swing = SwingTrajectory.caught(SwingConfig(), p, v, 0.1, 0.2, 0.0, duration, t)
+    target = np.array([0.45, -0.14, 0.0])
+    refs = [swing.update(t + k * 1e-3, target, 0.0) for k in range(int(round((duration - t) / 1e-3)) + 1)]
+    return swing, refs
+
+
+@pytest.mark.parametrize("t, z, vz", [(0.1, 0.02, 0.3), (0.35, 0.04, -0.1), (0.25, 0.08, 0.0)])
+def test_a_caught_swing_starts_from_the_foot_and_lands_on_the_target(t, z, vz):
+    swing, refs = caught(t, z, vz)
+    np.testing.assert_allclose(refs[0].p, [0.1, -0.12, z], atol=1e-12)
+    np.testing.assert_allclose(refs[0].v, [0.8, 0.05, vz], atol=1e-12)
+    np.testing.assert_allclose(refs[-1].p, [0.45, -0.14, 0.0], atol=2e-3)
+    assert refs[-1].v[2] == pytest.approx(-swing.touchdown_speed, abs=0.05)
+    z_ref = np.array([r.p[2] for r in refs])
+    if t < 0.5 * 0.55 - SwingTrajectory.MIN_RISE and z < swing.height:  # rises to the apex at mid-swing
+        assert z_ref.max() == pytest.approx(swing.height, abs=1e-3)
+        assert z_ref[int(round((0.5 * 0.55 - t) / 1e-3))] == pytest.approx(swing.height, abs=1e-3)
+    else:  # from mid-swing on, or above the apex: straight down
+        assert z_ref.max() <= z + 1e-3
