@@ -3,6 +3,15 @@
 Per tick: rigid-body terms → gait phase → references (standing, weight shift or walking) →
 whole-body QP → torques. A failed QP holds the last torques for at most `hold_ticks` ticks,
 then commands damping; a non-finite or invalid state commands damping. Torques are never NaN.
+
+Time. The gait runs on the core's own clock τ, which never goes back: a state at time t
+advances it by dt = t − τ when 0 ≤ t − τ ≤ catch.max_time_step (0.25 s). A state at or before
+τ within that (a repeated, stale or reordered one) is a zero time step: it is controlled as
+measured, the gait keeps its phase and the rate limiters do not move. On the first tick, and
+when |t − τ| exceeds it (a gap in the stream, or a clock that went back further: a restarted
+driver or sim), the core catches the robot as found (controller.catch) — STAND, or WALK from
+the measured state, exactly as a fresh core does — and τ = t. `restart()` makes the next tick
+catch.
 """
 
 from __future__ import annotations
@@ -11,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controller import catch
 from controller.gait import CommandLimiter, GaitPhase, GaitStateMachine, Mode
 from controller.leg_length import LegGeometry
 from controller.standing import StandingConfig, standing_references
@@ -75,7 +85,7 @@ class Quickster:
         self.q_posture = robot.nominal_joint_positions()
         self.tau_last = np.zeros(robot.num_joints)
         self.failures = 0
-        self.t_last: float | None = None
+        self.t_clock: float | None = None  # τ, s: the gait's clock
         self.weight_shift: WeightShift | None = None
         self.tick = 0
         self.timing = StageTimer()
@@ -86,12 +96,12 @@ class Quickster:
         if not state.valid or not is_finite(state):
             return self._damping(status, "invalid state")
         mark = self.timing.start()
-        dt = 0.0 if self.t_last is None else max(0.0, state.t - self.t_last)
-        self.t_last = state.t
+        dt = self._time_step(state.t)
         self.terms.update(state.q, state.v)
         mark("model_update")
-        if not self.walker.hold:
-            self.walker.latch_feet(self.terms)
+        if dt is None:
+            status.message = self._catch(state)
+            dt = 0.0
         phase = self._phase(state, request, dt)
         refs = self._references(phase, request, dt, state.source)
         mark("references")
@@ -109,20 +119,42 @@ class Quickster:
         mark("status")
         return ControllerOutput(False, out.tau, np.zeros_like(out.tau), status)
 
+    def restart(self) -> None:
+        """Catch the robot as found on the next tick (as a fresh core would)."""
+        self.t_clock = None
+
+    def _time_step(self, t: float) -> float | None:
+        """The gait's time step dt [s] for a state at time t, or None: catch (module docstring)."""
+        if self.t_clock is None or abs(t - self.t_clock) > self.config.walking.catch.max_time_step:
+            self.t_clock = t
+            return None
+        dt = max(0.0, t - self.t_clock)
+        self.t_clock = max(self.t_clock, t)
+        return dt
+
+    def _catch(self, state: RobotState) -> str:
+        """Gait, walker and command limiter set from the measured state (controller.catch)."""
+        found = catch.decide(self.terms, self.robot, state.foot_contact, self.config.walking)
+        self.gait.restart(self.t_clock, found.stance, found.double_support, found.t_swing, found.swing_duration)
+        self.walker.catch(self.terms, found)
+        self.limiter.value = found.v_command.copy()
+        self.weight_shift = None
+        return found.describe()
+
     def _phase(self, state: RobotState, request: WalkingRequest, dt: float) -> GaitPhase:
         mode_before = self.gait.mode
         walking = mode_before is Mode.WALK
         self.v_command = self.limiter.update(request.v if (walking and request.walk) else np.zeros(3), dt)
         speed_is_zero = bool((np.abs(self.v_command) < 0.05).all())
-        phase = self.gait.update(state.t, request.walk, speed_is_zero, _first_stance(request.v),
+        phase = self.gait.update(self.t_clock, request.walk, speed_is_zero, _first_stance(request.v),
                                  state.foot_contact, float(self.v_command[0]))
         if phase.mode is Mode.START and mode_before is Mode.STAND:
             feet = self.walker.latch_feet(self.terms)
             self.walker.correction.reset()
             self.weight_shift = WeightShift(self.terms.com, self.terms.v_com, feet, phase.stance,
-                                            self.config.walking, state.t)
+                                            self.config.walking, self.t_clock)
         if phase.touchdown:
-            self.walker.on_touchdown(self.terms, phase.stance, state.t, self.v_command, self._width(request))
+            self.walker.on_touchdown(self.terms, phase.stance, self.t_clock, self.v_command, self._width(request))
         if phase.mode in (Mode.STOP, Mode.STAND) and mode_before is Mode.WALK:
             self.walker.latch_feet(self.terms)
         return phase

@@ -4,7 +4,8 @@ Single support: the swing foot tracks a trajectory re-planned toward the step pl
 every tick; the stance leg runs the leg-length machine; the stance foot's CoP objective follows
 the rolling-contact law. Double support: the trailing foot's normal-force bound ramps to zero
 (lift-off without a torque jump) while the leading one ramps up, and the pendulum base slides
-from the trailing to the leading foot.
+from the trailing to the leading foot. `Walker.catch` takes over a robot found moving
+(controller.catch). The configuration is controller.walking_config's `WalkingConfig`.
 """
 
 from __future__ import annotations
@@ -14,74 +15,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controller.gait import OTHER, GaitConfig, GaitPhase
-from controller.leg_length import LegGeometry, LegLengthConfig, LegLengthController, com_along_travel
-from controller.rolling_contact import RollingContactConfig, cop_in_world, nominal_cop_in_sole
-from controller.step_correction import StepCorrection, StepCorrectionConfig
-from controller.step_planner import AlipConfig, StepPlan, StepPlanner
-from controller.swing import SwingConfig, SwingTrajectory
-from controller.toe_off import ToeOff, ToeOffConfig
+from controller.catch import Catch
+from controller.gait import OTHER, GaitPhase
+from controller.leg_length import LegGeometry, LegLengthController, com_along_travel
+from controller.rolling_contact import cop_in_world, nominal_cop_in_sole
+from controller.step_correction import StepCorrection
+from controller.step_planner import StepPlan, StepPlanner
+from controller.swing import SwingTrajectory
+from controller.toe_off import ToeOff
+from controller.walking_config import FOLLOW_MODES, WalkingConfig  # noqa: F401 - also imported from here
 from controller.wbc.kinematics import RigidBodyTerms, corner_offsets
 from controller.wbc.references import FrameReference, WbcReferences
 from controller.wbc.toe_off import ToeLines, sole_pitch
-from quickster_hil.config import check
 from quickster_hil.model import RobotModel
 from quickster_hil.robot import SIDES
 from quickster_hil.rotations import rotation_z, yaw_of
-
-
-@dataclass(frozen=True)
-class WalkingConfig:
-    gait: GaitConfig = field(default_factory=GaitConfig)
-    swing: SwingConfig = field(default_factory=SwingConfig)
-    alip: AlipConfig = field(default_factory=AlipConfig)
-    leg_length: LegLengthConfig = field(default_factory=LegLengthConfig)
-    rolling_contact: RollingContactConfig = field(default_factory=RollingContactConfig)
-    step_correction: StepCorrectionConfig = field(default_factory=StepCorrectionConfig)
-    toe_off: ToeOffConfig = field(default_factory=ToeOffConfig)
-    touchdown_load: float = 0.3  # load fraction of a foot at touchdown, ramping to 1 over T_ds
-    # Re-anchor the stance hold and the swing trajectory to where the state says the stance sole
-    # is, every single-support tick (see Walker.follow_stance_foot): "estimate" (default) only on
-    # the state estimate, whose world position is dead-reckoned and wanders against the feet
-    # (with it 1.4 m/s walks on the estimator; latched, it falls); "always"; "never" (latched at
-    # touchdown, the paper's behaviour). On truth the world frame does not move, and following
-    # the sole's real slip made the 0.5 m/s walk fall 0.9 s after a 30 N s forward push that it
-    # survives latched (four-push integration test), so "estimate" leaves truth latched.
-    follow_stance_foot: str = "estimate"
-    # Where the references stay latched (truth, by default), follow the floor's height under the
-    # stance foot instead (Walker.follow_floor_height): a blind terrain drop lowers the stance sole
-    # with the floor, and a hold and a swing target left at the old height fell the robot after
-    # 1.9-7.5 cm drops on truth that it survives on the estimate. Off: fully latched.
-    follow_floor_height: bool = True
-    trunk_pitch: float = 0.0  # rad, forward lean of pelvis and chest while walking
-    # Height control: "leg_length" (the paper: the stance leg's length machine, straight legs) or
-    # "pelvis_height", a constant-height baseline for the straight-leg comparison
-    # (tools/bench_walking.py straight-legs): the pelvis held at a constant height above the
-    # stance sole, like the paper's baseline controller's constant CoM height.
-    height_control: str = "leg_length"
-    baseline_pelvis_height: float = 0.0  # m above the stance sole; 0: the robot's standing_base_height
-
-    def __post_init__(self):
-        check(self.follow_stance_foot in FOLLOW_MODES, "walking.follow_stance_foot",
-              f"must be one of {', '.join(FOLLOW_MODES)}")
-        check(self.height_control in HEIGHT_CONTROLS, "walking.height_control",
-              f"must be one of {', '.join(HEIGHT_CONTROLS)}")
-        check(self.baseline_pelvis_height >= 0.0, "walking.baseline_pelvis_height", "must be >= 0 m")
-
-    def follows_stance_foot(self, state_source: str) -> bool:
-        """Whether the stance references follow the sole for a state from `state_source`."""
-        return self.follow_stance_foot == "always" or self.follow_stance_foot == state_source
-
-    def stance_follow(self, state_source: str) -> str | None:
-        """What the latched stance references follow for a state from `state_source`: "sole"
-        (Walker.follow_stance_foot), "floor" (Walker.follow_floor_height) or nothing (None)."""
-        if self.follows_stance_foot(state_source):
-            return "sole"
-        return "floor" if self.follow_floor_height else None
-
-
-FOLLOW_MODES = ("estimate", "always", "never")
-HEIGHT_CONTROLS = ("leg_length", "pelvis_height")
 
 
 @dataclass
@@ -124,6 +72,27 @@ class Walker:
             f = terms.frame(self.robot.sole_frame[s])
             self.hold[s] = flat_pose(f.p_in_world, f.R_world_frame)
         return dict(self.hold)
+
+    def catch(self, terms: RigidBodyTerms, catch: Catch) -> None:
+        """Take over a robot as found (controller.catch): both feet held where they are, the step
+        correction's episode reset; walking, the stance leg's length machine starts from its
+        current length and a single-support swing is re-planned from the foot's current motion."""
+        self.latch_feet(terms)
+        self.correction.reset()
+        self.swing = None
+        if not catch.walk:
+            return
+        vx = float(catch.v_command[0])
+        self.leg_length.touchdown(self.legs.kinematics(terms, catch.stance).l, vx)
+        self.planner.set_speed(vx)
+        if not catch.double_support:
+            swing = OTHER[catch.stance]
+            f = terms.frame(self.robot.sole_frame[swing])
+            self.swing = SwingTrajectory.caught(
+                self.config.swing, f.p_in_world, f.twist_in_world[:3], yaw_of(f.R_world_frame),
+                float(f.twist_in_world[5]), float(self.hold[catch.stance].p[2]), catch.swing_duration,
+                catch.t_swing, vx)
+            self.hold.pop(swing)
 
     def on_touchdown(self, terms: RigidBodyTerms, stance: str, t: float, v_cmd: np.ndarray,
                      step_width: float) -> None:
