@@ -186,8 +186,11 @@ class ControllerNode:
         if burst:
             reason = f"{self.config.faults.burst} core faults within {self.config.faults.burst_window:g} s; " \
                      f"last: {reason}"
-        self.safety.fault(reason, latch=burst)
+        self.safety.fault(reason, latch=burst, wall=time.monotonic())
         self._report_transitions()
+        status = messages.safe_mode_status(msg.utime, self.safe_ticks, self.state_source, self.safety.state.value, reason)
+        status.step_count = self.steps_before
+        self._publish_status(status, 0.0)
 
     def _take_repeats(self) -> None:
         """A state sent again (a lockstep sim re-sending its first tick until answered): answered
@@ -216,6 +219,7 @@ class ControllerNode:
         self._send(command)
         status = messages.safe_mode_status(rs.utime, self.safe_ticks, self.state_source,
                                            self.safety.state.value, self.safety.reason)
+        status.step_count = self.steps_before + (self.core.gait.step_count if self.core is not None else 0)
         self._publish_status(status, (time.perf_counter() - t0) * 1e3)
         self.answered_utime, self.safe_ticks = rs.utime, self.safe_ticks + 1
         self.unanswered_since = None

@@ -153,12 +153,14 @@ class SafetyMachine:
         if self.state is not SafetyState.DISARMED and not self.latched:
             self._enter(SafetyState.DAMPING, f"robot restarted: {reason}")
 
-    def fault(self, reason: str, latch: bool = False) -> None:
+    def fault(self, reason: str, latch: bool = False, wall: float | None = None) -> None:
         """Damping now for `reason` (a core exception, a second publisher...). Unlatched, the next
-        usable state re-arms with a fresh core; latched, only an ARM (or disarm) ends it."""
+        usable state re-arms with a fresh core, and until then (from `wall`) a ROBOT_STATE waits
+        `resume_answer_delay` for it, as when resuming; latched, only an ARM (or disarm) ends it."""
         if self.state is SafetyState.DISARMED or (self.latched and not latch):
             return
         self.latched = self.latched or latch
+        self.resuming_since = None if latch else wall
         self._enter(SafetyState.DAMPING, reason)
 
     def arm(self, wall: float, reason: str, reinit: bool = True) -> None:

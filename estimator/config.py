@@ -101,7 +101,7 @@ class BiasConfig:
 class InitConfig:
     position_xy: tuple[float, float] = (0.0, 0.0)  # m, base x, y at start (z from kinematics)
     position_std: float = 1e-3  # m, initial base and foot position uncertainty
-    velocity_std: float = 0.01  # m/s, initial base velocity uncertainty (starts at rest)
+    velocity_std: float = 0.01  # m/s, initial base velocity uncertainty (from the loaded feet, or at rest)
 
 
 @dataclass(frozen=True)

@@ -141,7 +141,9 @@ class Estimator:
                      self.R_imu_base.T @ omega_imu)
 
     def _initialise(self, s: Sample) -> Frame:
-        """Base x, y from the config; z such that the lowest sole is on z = 0; at rest."""
+        """Base x, y from the config; z such that the lowest sole is on z = 0; the velocity the
+        loaded feet's kinematics give (at rest if none is loaded): a filter started on a robot in
+        motion (a restarted estimator mid-walk) must not report it standing still."""
         self._qd = s.qd.copy()
         f = self._frame(s, 0.0)
         for side, fz in zip(SIDES, s.fz):
@@ -151,13 +153,25 @@ class Estimator:
         x0, y0 = self.config.init.position_xy
         p_imu = np.array([x0, y0, 0.0]) + f.R_world_base @ self.r_imu_in_base
         p_imu[2] = -z_kin[:, 2].min()
-        x = np.concatenate([p_imu, np.zeros(3), p_imu + z_kin[0], p_imu + z_kin[1]])
+        x = np.concatenate([p_imu, self._velocity_from_feet(s, f), p_imu + z_kin[0], p_imu + z_kin[1]])
         ini = self.config.init
         P0 = np.r_[np.full(3, ini.position_std ** 2), np.full(3, ini.velocity_std ** 2),
                    np.full(6, ini.position_std ** 2)]
         self._kf.initialise(x, P0)
         self._a_prev = self._acceleration(s, f)
         return f
+
+    def _velocity_from_feet(self, s: Sample, f: Frame) -> np.ndarray:
+        """v_imu_in_world = −R (J_leg q̇ + ω × ρ), averaged over the feet above contact.force_on
+        (zero velocity of a loaded foot) [m/s]; zeros if no foot is loaded."""
+        loaded = [i for i, fz in enumerate(s.fz) if fz > self.config.contact.force_on]
+        if not loaded:
+            return np.zeros(3)
+        legs = self.kinematics.legs(s.q)
+        rho = legs.r_sole_in_base - self.r_imu_in_base
+        qd_leg = s.qd[self.kinematics.leg_joint_rows]
+        v_rel_in_base = (legs.J_leg @ qd_leg[:, :, None])[:, :, 0] + rho @ skew(f.omega_in_base).T
+        return -(v_rel_in_base[loaded] @ f.R_world_base.T).mean(axis=0)
 
     def _acceleration(self, s: Sample, f: Frame) -> np.ndarray:
         """a_imu_in_world = R_world_imu (f − b_a) + g  [m/s²]."""

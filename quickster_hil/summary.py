@@ -150,6 +150,15 @@ def push_report(push: Push, truth: TruthSeries, fall_s: float | None,
             "direction_world_deg": None if world_angle_rad is None else math.degrees(world_angle_rad)}
 
 
+def steps_taken(step_count: np.ndarray) -> int:
+    """Steps over the run from CONTROLLER_STATUS step counts [-]: a count that drops is a
+    restarted controller counting from 0 again, so each run of counts adds its largest."""
+    counts = np.asarray(step_count, dtype=int)
+    ends = np.flatnonzero(np.diff(counts) < 0)
+    starts = np.concatenate(([0], ends + 1))
+    return int(sum(counts[a:b].max() for a, b in zip(starts, np.concatenate((ends + 1, [len(counts)])))))
+
+
 def log_counts(log_path: Path) -> dict[str, int]:
     """Messages per channel in an LCM log (the archival count of what was on the bus)."""
     return dict(Counter(event.channel for event in lcm.EventLog(str(log_path), "r")))
@@ -247,7 +256,7 @@ def summarize(r: RunRecord) -> dict:
         "achieved": achieved_velocity(truth, window),
         "steady_window_s": list(window),
         "distance_m": path_length(t, truth.p_base_in_world[:, :2]) if len(t) else None,
-        "steps": int(r.statuses.step_count.max()) if len(r.statuses.t) else None,
+        "steps": steps_taken(r.statuses.step_count) if len(r.statuses.t) else None,
         "timing_ms": {"controller_tick": percentiles(r.statuses.tick_time_ms),
                       "qp_solve": percentiles(r.statuses.qp_solve_time_ms),
                       "estimator_tick": percentiles(r.estimates.tick_time_ms)},

@@ -137,3 +137,17 @@ def test_joint_velocity_low_pass(robot, stream):
     raw_std = np.std([m.qd for m in stream[100:400]], axis=0).mean()
     filtered = [est.update(m).qd for m in stream[50:400]][50:]
     assert np.std(filtered, axis=0).mean() < 0.5 * raw_std
+
+
+def test_a_filter_started_on_a_walking_robot_starts_at_its_velocity(robot, walk_truth):
+    """A restarted estimator mid-walk: its first estimate already has the base moving at the
+    walk's speed (from the loaded foot's kinematics), not at rest."""
+    from estimator_synthetic import Noise, sensor_messages
+
+    stream = sensor_messages(walk_truth, Noise(), seed=3)
+    for start_s in (4.0, 5.13, 6.27):  # a few phases of the 0.5 m/s walk
+        i = int(round(start_s / walk_truth.dt))
+        est = Estimator(load_config(), robot)
+        first = est.update(stream[i])
+        error = np.linalg.norm(np.subtract(first.base_velocity_in_world, walk_truth.v_base[i]))
+        assert np.linalg.norm(walk_truth.v_base[i][:2]) > 0.3 and error < 0.05, (start_s, error)

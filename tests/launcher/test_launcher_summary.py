@@ -211,3 +211,10 @@ def test_summary_steps_and_timings_from_controller_status():
     assert out["steps"] == 3
     assert out["timing_ms"]["controller_tick"]["max"] == 5.0
     assert out["timing_ms"]["qp_solve"]["p50"] == 0.5
+
+
+def test_steps_add_up_over_a_restarted_controller():
+    from quickster_hil.summary import steps_taken
+
+    assert steps_taken(np.array([0, 0, 1, 2, 2, 3])) == 3
+    assert steps_taken(np.array([0, 1, 2, 5, 0, 0, 1, 4, 4])) == 9  # the second controller counted 4 more

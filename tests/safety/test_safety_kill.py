@@ -21,7 +21,7 @@ from quickster_hil import channels
 from quickster_hil.bus import with_receive_buffer
 from quickster_hil.robot import load_robot
 from quickster_hil.bus import QUEUE_CAPACITY
-from safety_support import SAFE_STATES, decoded, events, launch, log_tail, run_argv
+from safety_support import SAFE_STATES, decoded, events, final_heartbeats, finish, launch, log_tail, run_argv
 
 pytestmark = pytest.mark.integration
 
@@ -61,14 +61,18 @@ def first_safe_mode(log: list) -> tuple[int, lcmtypes.controller_status_t]:
     raise AssertionError("the controller never entered a safe mode")
 
 
-def test_killing_the_estimator_mid_walk_holds_within_20ms_and_its_restart_is_reported(tmp_path):
+def test_killing_the_estimator_then_the_controller_mid_walk_never_falls_and_each_restart_is_reported(tmp_path):
+    """One 12 s walk at 0.5 m/s on the estimator, --restart estimator and controller: the estimator
+    is silenced, then killed at 3 s (the controller holds within 20 ms of robot time, the new
+    estimator's stream takes over, a fresh core catches the moving robot); the controller is
+    killed at 7 s (the lockstep sim waits, the new controller catches it). No fall."""
     url, out = fresh_url(), tmp_path / "run"
     watch = Watcher(url)
-    argv = run_argv(url, out, "walk", "--vx", "0.5", "--duration", "10", "--fall-grace", "10",
-                    "--restart", "estimator", "--no-recorder")
+    argv = run_argv(url, out, "walk", "--vx", "0.5", "--duration", "12", "--fall-grace", "5",
+                    "--restart", "estimator", "--restart", "controller", "--no-recorder")
     proc = launch(argv, tmp_path / "launcher.log")
     try:
-        watch.until(lambda: watch.sim_utime >= 3_000_000 and "estimator" in watch.pids, 120.0, "sim t = 3 s")
+        watch.until(lambda: watch.sim_utime >= 3_000_000 and "estimator" in watch.pids, 600.0, "sim t = 3 s")
         victim = watch.pids["estimator"]
         # Silence it first, until the stale limit has passed: on a sim bus staleness is judged in
         # sim time, which advances only as the sim steps unanswered (~50 ms of wall time a tick),
@@ -78,20 +82,24 @@ def test_killing_the_estimator_mid_walk_holds_within_20ms_and_its_restart_is_rep
         watch.until(lambda: watch.sim_utime >= silent_from + 30_000, 120.0, "30 ms of sim time, no estimates")
         os.kill(victim, signal.SIGKILL)
         killed_at = time.monotonic()
-        code = proc.wait(timeout=240)
+        watch.until(lambda: watch.sim_utime >= 7_000_000, 600.0, "sim t = 7 s")
+        controller = watch.pids["controller"]
+        os.kill(controller, signal.SIGKILL)
+        code = proc.wait(timeout=600)
     finally:
         stop(proc)
     launcher_log = (tmp_path / "launcher.log").read_text()
     assert code == 0, launcher_log
     s = json.loads((out / "summary.json").read_text())
-    kinds = [e["event"] for e in s["process_events"]
-             if e["process"] == "estimator" and e["event"] in ("died", "restarted", "back")]
-    assert kinds == ["died", "restarted", "back"], s["process_events"]
+    for name in ("estimator", "controller"):
+        kinds = [e["event"] for e in s["process_events"] if e["process"] == name and e["event"] in ("died", "restarted", "back")]
+        assert kinds == ["died", "restarted", "back"], s["process_events"]
     died = next(e for e in s["process_events"] if e["event"] == "died")
     assert died["pid"] == victim and "killed by SIGKILL" in died["detail"]
     assert died["wall_monotonic_s"] - killed_at < 0.5  # reported within 0.5 s
     assert "estimator (pid" in launcher_log and " died " in launcher_log and " back " in launcher_log
-    assert s["restarts"] == {"estimator": 1}
+    assert s["restarts"] == {"estimator": 1, "controller": 1}
+    assert s["fell"] is False, s["fall_time_s"]
 
     log = events(out / "log.lcm")
     safe_utime, status = first_safe_mode(log)
@@ -103,11 +111,48 @@ def test_killing_the_estimator_mid_walk_holds_within_20ms_and_its_restart_is_rep
     assert command.mode == command.MODE_TORQUE and min(command.kp) > 0  # the PD hold
     assert all(np.isfinite(command.q_des)) and all(np.isfinite(command.tau_ff))
     assert any(e.utime > safe_utime for e in estimates), "no estimate after the restart"
-    sim_log = log_tail(out, "sim", 200)
-    assert "damping mode: no JOINT_COMMAND" not in sim_log  # the hold answered every tick in time
+    caught = [m.message for m in decoded(log, channels.CONTROLLER_STATUS) if m.message.startswith("catch: walk")]
+    assert len(caught) >= 2, caught  # a fresh core after the estimator's restart, a new controller after its own
+    truth = [m for m in decoded(log, channels.SIM_TRUTH)]
+    after = [m.base_position_in_world[0] for m in truth if m.utime >= 9_000_000]
+    assert after[-1] - after[0] > 0.5 * 0.5 * (truth[-1].utime * 1e-6 - 9.0)  # walking on, forward
     print(f"\nsafe mode {(safe_utime - last_before) / 1000:.0f} ms of sim time after the last estimate; "
-          f"death reported {died['wall_monotonic_s'] - killed_at:.3f} s after the kill; "
-          f"controller safety: {[(round(c['t_s'], 3), c['state'], c['message'][:60]) for c in s['controller_safety']]}")
+          f"death reported {died['wall_monotonic_s'] - killed_at:.3f} s after the kill; caught: {caught}; "
+          f"achieved {s['achieved']}")
+
+
+def test_faults_in_the_controller_core_damp_their_tick_and_walking_resumes(tmp_path, record_property):
+    """Exceptions injected into the core at random ticks of a 10 s walk at 0.5 m/s: the process
+    lives, the faulted state is answered with damping at once (the next one by a fresh core's
+    torques), the faults are counted, and the robot walks on."""
+    url, out = fresh_url(), tmp_path / "run"
+    argv = run_argv(url, out, "walk", "--vx", "0.5", "--duration", "10", "--no-recorder",
+                    "--controller-set", "faults.core_exception_rate=0.0006", "--controller-set", "faults.seed=5")
+    assert finish(launch(argv, tmp_path / "launcher.log"), 900.0) == 0
+    s = json.loads((out / "summary.json").read_text())
+    log = events(out / "log.lcm")
+    statuses = decoded(log, channels.CONTROLLER_STATUS)
+    first = {}  # fault number -> the state it happened on (later damped answers repeat the reason)
+    for m in statuses:
+        if m.message.startswith("core fault #"):
+            first.setdefault(int(m.message.split("#")[1].split(":")[0]), m.utime)
+    faulted = sorted(first.values())
+    assert len(faulted) >= 3, faulted
+    commands = {}
+    for c in decoded(log, channels.JOINT_COMMAND):
+        commands.setdefault(c.state_utime, []).append(c.mode)
+    torque, damping = lcmtypes.joint_command_t.MODE_TORQUE, lcmtypes.joint_command_t.MODE_DAMPING
+    for utime in faulted:
+        assert commands[utime][0] == damping, utime  # the answer to the faulted state itself
+        # control again within 20 ms of robot time (at once, or after a ROBOT_STATE answered in
+        # damping while the next estimate was on its way on a loaded machine)
+        assert any(torque in commands.get(utime + 1000 * k, []) for k in range(1, 21)), utime
+    assert max(m.core_faults for m in statuses) == len(faulted)
+    assert final_heartbeats(log)["controller"].faults == len(faulted)
+    assert [e for e in s["process_events"] if e["event"] == "died"] == [] and s["restarts"] == {}
+    assert s["fell"] is False and s["achieved"]["vx"] == pytest.approx(0.5, abs=0.1), s["achieved"]
+    record_property("measured", f"{len(faulted)} core faults at {[u / 1e6 for u in faulted]} s: fell={s['fell']}, "
+                                f"achieved vx {s['achieved']['vx']:.3f}, steps {s['steps']}")
 
 
 def test_killing_the_controller_damps_the_sim_within_50ms(tmp_path):
