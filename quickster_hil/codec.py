@@ -12,6 +12,9 @@ generated decoder decoded: a segment's unpacked sizes and name blocks are compar
 anything else (new names, another size, a wrong fingerprint, truncated data) goes to the generated
 decoder, which then teaches the fast path the new layout. So every decoded message, and every
 error on malformed data, is lcm-gen's own. Adding a field to a .lcm file needs no edit here.
+
+Per layout, the field copies are generated Python (one statement per field, compiled once), so a
+message costs one struct call and a few attribute stores, not an interpreted loop over its fields.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import struct
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
+
+import numpy as np
 
 FORMATS = {"int8_t": "b", "int16_t": "h", "int32_t": "i", "int64_t": "q", "float": "f", "double": "d",
            "boolean": "b", "byte": "B"}
@@ -81,30 +86,11 @@ def _shape(f: Field, sizes: dict[str, int]) -> tuple[int, ...]:
     return tuple(sizes[d] if isinstance(d, str) else d for d in f.dims)
 
 
-class _Layout:
-    """One segment's struct for given array sizes and string-array contents."""
-
-    def __init__(self, fields: tuple[Field, ...], sizes: dict[str, int], names: dict[str, tuple[str, ...]]):
-        fmt, plan, checks, index = [">"], [], [], 0
-        for f in fields:
-            shape = _shape(f, sizes)
-            if f.is_string:
-                block = string_block(names[f.name])
-                fmt.append(f"{len(block)}s")
-                plan.append((f.name, "strings", index, names[f.name]))
-                checks.append((index, block))
-                index += 1
-                continue
-            count = 1
-            for n in shape:
-                count *= n
-            fmt.append(f"{count}{FORMATS[f.typename]}" if count != 1 or shape else FORMATS[f.typename])
-            plan.append((f.name, _kind(f, shape), index, shape))
-            if f.name in sizes and not shape:
-                checks.append((index, sizes[f.name]))
-            index += count
-        self.struct = struct.Struct("".join(fmt))
-        self.plan, self.checks = tuple(plan), tuple(checks)
+def _count(shape: tuple[int, ...]) -> int:
+    count = 1
+    for n in shape:
+        count *= n
+    return count
 
 
 def _kind(f: Field, shape: tuple[int, ...]) -> str:
@@ -116,23 +102,82 @@ def _kind(f: Field, shape: tuple[int, ...]) -> str:
     return "bools2" if boolean else "array2"
 
 
-def _assign(msg, plan, values) -> None:
-    for name, kind, i, extra in plan:
-        if kind == "scalar":
-            value = values[i]
-        elif kind == "array":
-            value = values[i:i + extra[0]]
-        elif kind == "strings":
-            value = list(extra)
-        elif kind == "bool":
-            value = bool(values[i])
-        elif kind == "bools":
-            value = [bool(x) for x in values[i:i + extra[0]]]
+def _compile(source: str, name: str, constants: dict):
+    """The function `name` defined by `source` (generated below, for one layout)."""
+    namespace = dict(constants)
+    exec(compile(source, f"<codec {name}>", "exec"), namespace)  # noqa: S102 - our own generated code
+    return namespace[name]
+
+
+class _Layout:
+    """One segment's decoder for given array sizes and string-array contents: a struct for the
+    whole segment and a generated `apply(msg, values) -> bool` that checks the sizes and name
+    blocks against those expected (False: another layout) and sets the fields as lcm-gen does."""
+
+    def __init__(self, fields: tuple[Field, ...], sizes: dict[str, int], names: dict[str, tuple[str, ...]]):
+        fmt, checks, lines, constants, i = [">"], [], [], {}, 0
+        for f in fields:
+            shape = _shape(f, sizes)
+            if f.is_string:
+                block = string_block(names[f.name])
+                constants[f"B_{f.name}"], constants[f"N_{f.name}"] = block, names[f.name]
+                fmt.append(f"{len(block)}s")
+                checks.append(f"v[{i}] != B_{f.name}")
+                lines.append(f"msg.{f.name} = list(N_{f.name})")
+                i += 1
+                continue
+            fmt.append(f"{_count(shape)}{FORMATS[f.typename]}" if shape else FORMATS[f.typename])
+            lines.append(f"msg.{f.name} = {_decoded(_kind(f, shape), i, shape)}")
+            if f.name in sizes and not shape:
+                checks.append(f"v[{i}] != {sizes[f.name]}")
+            i += _count(shape) if shape else 1
+        self.struct = struct.Struct("".join(fmt))
+        test = f"    if {' or '.join(checks)}:\n        return False\n" if checks else ""
+        body = "".join(f"    {line}\n" for line in lines)
+        self.apply = _compile(f"def apply(msg, v):\n{test}{body}    return True\n", "apply", constants)
+
+
+def _decoded(kind: str, i: int, shape: tuple[int, ...]) -> str:
+    """The expression lcm-gen's decoder gives a field, from the unpacked values v."""
+    if kind == "scalar":
+        return f"v[{i}]"
+    if kind == "bool":
+        return f"bool(v[{i}])"
+    if kind == "array":
+        return f"v[{i}:{i + shape[0]}]"
+    if kind == "bools":
+        return f"[bool(x) for x in v[{i}:{i + shape[0]}]]"
+    n, m = shape[0], shape[1]
+    rows = [f"v[{i + k * m}:{i + (k + 1) * m}]" for k in range(n)]
+    if kind == "bools2":
+        rows = [f"[bool(x) for x in {r}]" for r in rows]
+    return "[" + ", ".join(rows) + "]"
+
+
+def _sequence(value):
+    """An array field as a sequence struct packs fast (a numpy array's items are slow to unpack)."""
+    return value.tolist() if value.__class__ is np.ndarray else value
+
+
+def _packer(fields: tuple[Field, ...], sizes: dict[str, int]):
+    """A generated `args(msg) -> (values, string block lengths)` for one segment and these sizes:
+    the fields in order, arrays cut to their sizes as lcm-gen cuts them, string arrays as blocks."""
+    lines = ["a = []", "blocks = []"]
+    for f in fields:
+        shape = _shape(f, sizes)
+        if f.is_string:
+            n = shape[0]
+            lines += [f"x = msg.{f.name}", f"if len(x) < {n}:", "    raise ValueError('string array shorter than its size')",
+                      f"b = string_block(tuple(x[:{n}]))", "a.append(b)", "blocks.append(len(b))"]
+        elif not shape:
+            lines.append(f"a.append(msg.{f.name})")
+        elif len(shape) == 1:
+            lines.append(f"a += _sequence(msg.{f.name}[:{shape[0]}])")
         else:
-            n, m = extra[0], extra[1]
-            rows = [values[i + k * m:i + (k + 1) * m] for k in range(n)]
-            value = [[bool(x) for x in r] for r in rows] if kind == "bools2" else rows
-        setattr(msg, name, value)
+            lines.append(f"x = msg.{f.name}")
+            lines += [f"a += _sequence(x[{k}][:{shape[1]}])" for k in range(shape[0])]
+    source = "def args(msg):\n" + "".join(f"    {line}\n" for line in lines) + "    return a, tuple(blocks)\n"
+    return _compile(source, "args", {"string_block": string_block, "_sequence": _sequence})
 
 
 class Codec:
@@ -145,6 +190,7 @@ class Codec:
         self.fast = _supported(self.fields)
         self.segments = _segments(self.fields)
         self.size_fields = {d for f in self.fields for d in f.dims if isinstance(d, str)}
+        self.size_names = tuple(sorted(self.size_fields))
         self._decode_layouts: list[_Layout | None] | None = None
         self._encode_cache: dict[tuple, list] = {}
 
@@ -182,10 +228,8 @@ class Codec:
                 setattr(msg, seg[0].name, bytes(data[offset + 4:end - 1]).decode("utf-8", "replace"))
                 offset = end
                 continue
-            values = layout.struct.unpack_from(data, offset)
-            if any(values[i] != expected for i, expected in layout.checks):
+            if not layout.apply(msg, layout.struct.unpack_from(data, offset)):
                 return None
-            _assign(msg, layout.plan, values)
             offset += layout.struct.size
         return msg
 
@@ -202,63 +246,41 @@ class Codec:
             return msg.encode()
 
     def _encode_known(self, msg) -> bytes:
-        sizes = tuple(getattr(msg, name) for name in sorted(self.size_fields))
-        layouts = self._encode_cache.get(sizes)
-        if layouts is None:
-            layouts = self._encode_cache[sizes] = self._encode_layouts(dict(zip(sorted(self.size_fields), sizes)))
+        sizes = tuple(getattr(msg, name) for name in self.size_names)
+        packers = self._encode_cache.get(sizes)
+        if packers is None:
+            packers = self._encode_cache[sizes] = self._packers(dict(zip(self.size_names, sizes)))
         parts = [self.fingerprint]
-        for seg, packer in zip(self.segments, layouts):
+        for seg, packer in zip(self.segments, packers):
             if packer is None:
                 parts.append(encode_string(getattr(msg, seg[0].name)))
                 continue
-            fmt_cache, specs = packer
-            args, blocks = [], []
-            for name, kind, shape, _code in specs:
-                value = getattr(msg, name)
-                if kind == "strings":
-                    block = string_block(tuple(value[:shape[0]]))
-                    if len(value) < shape[0]:
-                        raise ValueError("string array shorter than its size")
-                    args.append(block)
-                    blocks.append(len(block))
-                elif kind in ("scalar", "bool"):
-                    args.append(value)
-                elif len(shape) == 1:
-                    args.extend(value[:shape[0]])
-                else:
-                    for k in range(shape[0]):
-                        args.extend(value[k][:shape[1]])
-            key = tuple(blocks)
-            st = fmt_cache.get(key)
+            args, structs = packer
+            values, blocks = args(msg)
+            st = structs.get(blocks)
             if st is None:
-                st = fmt_cache[key] = _encode_struct(specs, iter(blocks))
-            parts.append(st.pack(*args))
+                st = structs[blocks] = _encode_struct(seg, self._sizes_of(sizes), blocks)
+            parts.append(st.pack(*values))
         return b"".join(parts)
 
-    def _encode_layouts(self, sizes: dict[str, int]) -> list:
-        """Per segment: None for a scalar string, else (struct cache by string-block lengths, specs)."""
-        layouts = []
-        for seg in self.segments:
-            if len(seg) == 1 and seg[0].is_string and not seg[0].dims:
-                layouts.append(None)
-                continue
-            specs = tuple((f.name, "strings" if f.is_string else _kind(f, _shape(f, sizes)), _shape(f, sizes),
-                           "" if f.is_string else FORMATS[f.typename]) for f in seg)
-            layouts.append(({}, specs))
-        return layouts
+    def _sizes_of(self, sizes: tuple) -> dict[str, int]:
+        return dict(zip(self.size_names, sizes))
+
+    def _packers(self, sizes: dict[str, int]) -> list:
+        """Per segment: None for a scalar string, else (its generated args(), structs by block lengths)."""
+        return [None if (len(seg) == 1 and seg[0].is_string and not seg[0].dims) else (_packer(seg, sizes), {})
+                for seg in self.segments]
 
 
-def _encode_struct(specs, block_lengths) -> struct.Struct:
+def _encode_struct(fields: tuple[Field, ...], sizes: dict[str, int], block_lengths: tuple[int, ...]) -> struct.Struct:
     """The segment's format: string arrays as byte blocks of the given lengths."""
-    fmt = [">"]
-    for _name, kind, shape, code in specs:
-        if kind == "strings":
-            fmt.append(f"{next(block_lengths)}s")
-            continue
-        count = 1
-        for n in shape:
-            count *= n
-        fmt.append(f"{count}{code}" if shape else code)
+    fmt, blocks = [">"], iter(block_lengths)
+    for f in fields:
+        shape = _shape(f, sizes)
+        if f.is_string:
+            fmt.append(f"{next(blocks)}s")
+        else:
+            fmt.append(f"{_count(shape)}{FORMATS[f.typename]}" if shape else FORMATS[f.typename])
     return struct.Struct("".join(fmt))
 
 
