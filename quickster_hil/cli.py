@@ -23,6 +23,7 @@ SUBCOMMANDS = {
     "record": ("quickster_hil.recorder.rebuild", "rebuild a Rerun .rrd from an LCM log"),
     "inspect": ("quickster_hil.inspect", "summarise a run folder or an LCM log; --plot writes PNGs"),
     "bus-check": ("quickster_hil.bus_check", "check a live robot bus before connecting the controller"),
+    "sweep": ("quickster_hil.sweep.cli", "run many full-stack runs (grid, bisection) on Ray; results.csv, report.md"),
 }
 
 

@@ -4,10 +4,13 @@ file and the key."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
+from helpers.procs import ROOT
 from quickster_hil.sweep import run_args
 from quickster_hil.sweep.points import expand, grid_values, make_point
 from quickster_hil.sweep.spec import SHIPPED, SpecError, load_spec
@@ -88,3 +91,13 @@ def test_a_bad_spec_is_rejected_naming_its_file_and_key(tmp_path, text, key):
     with pytest.raises(SpecError) as error:
         expand(load_spec(path))
     assert str(path) in str(error.value) and key in str(error.value)
+
+
+def test_the_cli_rejects_a_bad_spec_before_anything_runs(tmp_path):
+    path = write(tmp_path, 'scenario = "walk"\n[grid]\n"controller.walking.alip.lamb" = [0.0, 0.2]\n')
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "quickster_hil", "sweep", str(path), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert str(path) in done.stderr and "walking.alip.lamb" in done.stderr
+    assert not out.exists()
