@@ -12,6 +12,7 @@ only when the first point is submitted: a sweep whose points are all finished ne
 from __future__ import annotations
 
 import os
+import sys
 import time
 import tomllib
 from pathlib import Path
@@ -93,13 +94,16 @@ class RayBackend:
         """Interrupt every running point (its run stops and writes its summary), then kill what is left."""
         import ray
 
-        for ref in self.refs:
-            ray.cancel(ref)
-        deadline = time.monotonic() + grace_s
-        while self.refs and time.monotonic() < deadline:
-            self.wait(0.5)
-        for ref in self.refs:
-            ray.cancel(ref, force=True)
+        try:
+            for ref in self.refs:
+                ray.cancel(ref)
+            deadline = time.monotonic() + grace_s
+            while self.refs and time.monotonic() < deadline:
+                self.wait(0.5)
+            for ref in self.refs:
+                ray.cancel(ref, force=True)
+        except Exception as exc:  # noqa: BLE001 - a Ctrl-C on the terminal may have stopped Ray itself
+            print(f"[sweep] note: cancelling the running points: {type(exc).__name__}: {exc}", file=sys.stderr)
         self.refs.clear()
 
     def close(self) -> None:

@@ -15,13 +15,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from quickster_hil.sweep import store
+from quickster_hil.sweep.worker import BAD_ARGUMENTS
 from quickster_hil.sweep.jobs import BisectJob, GridJob
 from quickster_hil.sweep.points import Point, expand
 from quickster_hil.sweep.progress import Progress
 from quickster_hil.sweep.spec import SweepSpec
 
 POLL_S = 0.5  # s between looks at the running points (the progress bar's refresh)
-BAD_ARGUMENTS = 2  # `run`'s exit code for arguments or a configuration it refuses
 
 
 class SweepInterrupted(Exception):
@@ -61,7 +61,9 @@ class Sweep:
 
     def run(self) -> SweepResult:
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(self.spec.path, self.out_dir / "spec.toml")
+        copy = self.out_dir / "spec.toml"
+        if not (copy.exists() and copy.samefile(self.spec.path)):  # resuming from DIR/spec.toml itself
+            shutil.copyfile(self.spec.path, copy)
         previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM,)}
         try:
             self._loop()

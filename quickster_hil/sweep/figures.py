@@ -114,8 +114,8 @@ def push_map_applies(spec: SweepSpec) -> bool:
 def _by_speed(records: list[dict], column) -> dict[str, list[tuple[float, float, bool]]]:
     lines: dict[str, list[tuple[float, float, bool]]] = {}
     for r in records:
-        value = column(r)
-        if r["status"] == "ok" and value is not None:
+        value = column(r) if r["status"] == "ok" else None
+        if value is not None:
             key = label(_others(r["values"], "vx"))
             lines.setdefault(key, []).append((float(r["values"]["vx"]), value, bool(r["survived"])))
     return {k: sorted(v) for k, v in lines.items()}

@@ -4,9 +4,11 @@ as a subprocess, then the log metrics (metrics.py) for its row.
 The subprocess runs in a session of its own (a Ctrl-C on the terminal reaches the sweep, which
 stops it) with a parent-death signal (SIGTERM: the launcher then stops its children and writes
 its summary), from the folder that holds this very quickster_hil package, so `-m quickster_hil`
-is the code Ray shipped or installed here. It is pinned to a CPU no other point on this node
-holds (a lockstep stack is one core's serial work; spread over two CPUs its wake-ups cross CPUs,
-tests/conftest.py) when one is free. `$QUICKSTER_LCM_URL` is dropped: each run picks a private bus.
+is the code Ray shipped or installed here. Without a recorder it is pinned to a CPU no other
+point on this node holds, when one is free: the lockstep stack is then one core's serial work,
+and spread over two CPUs its wake-ups cross CPUs (tests/conftest.py). The recorder is not part of
+that pipeline and keeps up only with a core of its own, so a recorded point is not pinned.
+`$QUICKSTER_LCM_URL` is dropped: each run picks a private bus of its own.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ PR_SET_PDEATHSIG = 1  # linux/prctl.h
 STOP_GRACE_S = 30.0  # s for an interrupted run to stop its processes and write its summary
 CPU_LOCKS = Path(tempfile.gettempdir()) / "quickster-hil-sweep-cpus"
 TAIL_CHARS = 2000
+BAD_ARGUMENTS = 2  # `run`'s exit code for arguments or a configuration it refuses
 # summary.json keys a row needs (the rest stays in the point's own summary.json)
 SUMMARY_KEYS = ("outcome", "error", "fell", "fall_time_s", "commanded", "achieved", "steady_window_s", "steps",
                 "max_com_height_accel_g", "timing_ms", "estimator_error", "pushes", "sim_time_s", "wall_time_s",
@@ -49,7 +52,7 @@ def run_point(task: dict) -> dict:
     out = _scratch(task["point_dir"]) if remote else Path(task["point_dir"])
     out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
-    with claimed_cpu() as cpu:
+    with claimed_cpu(enabled=task["record"] != "full") as cpu:
         code, error = _run(task, out, cpu)
     result = _result(task, out, code, error, time.monotonic() - start, cpu)
     if remote:
@@ -108,12 +111,13 @@ def stop(proc: subprocess.Popen, grace_s: float = STOP_GRACE_S) -> None:
 
 
 @contextmanager
-def claimed_cpu():
+def claimed_cpu(enabled: bool = True):
     """A CPU of this process's affinity that no other point on this node holds (flock on
-    CPU_LOCKS/cpuN, released when the point ends, however it ends), or None if all are held."""
+    CPU_LOCKS/cpuN, released when the point ends, however it ends), or None if all are held
+    (or not enabled)."""
     CPU_LOCKS.mkdir(exist_ok=True)
     held = None
-    for cpu in sorted(os.sched_getaffinity(0)):
+    for cpu in sorted(os.sched_getaffinity(0)) if enabled else ():
         f = open(CPU_LOCKS / f"cpu{cpu}", "a")  # noqa: SIM115 - held while the point runs
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -131,7 +135,9 @@ def claimed_cpu():
 
 def _result(task: dict, out: Path, code: int | None, error: str | None, wall_s: float, cpu: int | None) -> dict:
     summary = _read_summary(out)
-    if error is None and summary is None:
+    if error is None and code == BAD_ARGUMENTS:
+        error = f"run refused its arguments: {_tail(out / 'launcher.log')}"
+    elif error is None and summary is None:
         error = f"no summary.json (exit code {code}): {_tail(out / 'launcher.log')}"
     elif error is None and code != 0:
         error = (summary or {}).get("error") or f"exit code {code}: {_tail(out / 'launcher.log')}"
