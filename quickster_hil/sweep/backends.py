@@ -12,6 +12,7 @@ only when the first point is submitted: a sweep whose points are all finished ne
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 import tomllib
@@ -55,11 +56,14 @@ class RayBackend:
             os.environ.setdefault(RAY_LOOPBACK_ENV, "0")
         import ray
 
+        handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
         if self.address is None:
             ray.init(num_cpus=self.workers, include_dashboard=False, object_store_memory=OBJECT_STORE_BYTES,
                      runtime_env=self.env, log_to_driver=False)
         else:
             ray.init(address=self.address, runtime_env=self.env, log_to_driver=False)
+        for sig, handler in handlers.items():  # Ray's own SIGTERM handler would end the driver at once
+            signal.signal(sig, handler)
         self.driver_node = ray.get_runtime_context().get_node_id()
         if self.address is not None:  # a point per CPU of the cluster
             self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))

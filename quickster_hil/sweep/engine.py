@@ -42,9 +42,10 @@ class SweepResult:
 
 
 def default_timeout_s(duration_s: float) -> float:
-    """Wall s for one point: start-up, plus 10 s per simulated second (a lockstep stack runs at
-    ~0.3-0.4x real time here, 2-3 s per simulated second)."""
-    return 120.0 + 10.0 * duration_s
+    """Wall s for one point: a safety net for a hung run (the run itself gives up after 20 s
+    without progress). A lockstep stack runs at 0.3-0.4x real time here on a quiet machine, at
+    0.06x when the 2 cores are shared with 3 other stacks: 16 wall s per simulated second."""
+    return 300.0 + 30.0 * duration_s
 
 
 class Sweep:
@@ -58,13 +59,14 @@ class Sweep:
         self.progress = progress or Progress(quiet=True)
         self.result = SweepResult()
         self.in_flight: dict = {}  # ticket -> (job, point, attempt)
+        self.stop_signal: int | None = None  # SIGINT / SIGTERM received
 
     def run(self) -> SweepResult:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         copy = self.out_dir / "spec.toml"
         if not (copy.exists() and copy.samefile(self.spec.path)):  # resuming from DIR/spec.toml itself
             shutil.copyfile(self.spec.path, copy)
-        previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM,)}
+        previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             self._loop()
         except (KeyboardInterrupt, SweepInterrupted):
@@ -80,14 +82,22 @@ class Sweep:
         self.result.bisections = [j.result() for j in self.jobs if isinstance(j, BisectJob)]
         return self.result
 
+    def _on_signal(self, signum, frame) -> None:
+        """Only note it: raised inside a Ray call, an exception would come out as Ray's error."""
+        self.stop_signal = signum
+
     def _loop(self) -> None:
-        while True:
+        while self.stop_signal is None:
             self._submit_ready()
             if not self.in_flight:
                 return
-            for ticket, outcome in self.backend.wait(POLL_S):
+            over = self.backend.wait(POLL_S)
+            if self.stop_signal is not None:
+                break  # what ended with the signal was cut short by it: not a result
+            for ticket, outcome in over:
                 self._finish(ticket, outcome)
             self._show()
+        raise SweepInterrupted(f"signal {self.stop_signal}")
 
     def _submit_ready(self) -> None:
         for job in self.jobs:
@@ -140,7 +150,3 @@ class Sweep:
 
     def _write_results(self) -> None:
         store.write_atomic(self.out_dir / "results.csv", store.results_csv(self.spec.axes, self.result.records))
-
-
-def _interrupt(signum, frame) -> None:
-    raise SweepInterrupted(f"signal {signum}")

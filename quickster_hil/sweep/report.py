@@ -85,7 +85,8 @@ def _header(spec: SweepSpec, result) -> list[str]:
     lines += [f"- scenario `{spec.scenario}`; fixed arguments: {fixed}", f"- grid: {axes}"]
     if spec.bisect:
         b = spec.bisect
-        lines.append(f"- bisection: largest surviving `{b.name}` in [{b.low:g}, {b.high:g}], resolution {b.resolution:g}")
+        lines.append(f"- bisection: largest surviving `{b.name}` in [{b.low:g}, {b.high:g}], "
+                     f"resolution {b.resolution:g}")
     lines += [f"- points: {len(result.records)} ({result.ran} run now, {result.skipped} finished before, "
               f"{result.failed} failed)" + (" — **interrupted**" if result.interrupted else ""), ""]
     return lines

@@ -12,6 +12,7 @@ import pytest
 
 from helpers.procs import ROOT
 from quickster_hil.sweep import run_args
+from quickster_hil.sweep.backends import runtime_env
 from quickster_hil.sweep.points import expand, grid_values, make_point
 from quickster_hil.sweep.spec import SHIPPED, SpecError, load_spec
 
@@ -101,3 +102,13 @@ def test_the_cli_rejects_a_bad_spec_before_anything_runs(tmp_path):
     assert done.returncode == 2, done.stderr
     assert str(path) in done.stderr and "walking.alip.lamb" in done.stderr
     assert not out.exists()
+
+
+def test_shipping_sends_this_tree_and_its_pinned_dependencies():
+    import tomllib
+
+    env = runtime_env(ship=True, ship_pip=True)
+    assert Path(env["working_dir"]) == ROOT and ".venv" in env["excludes"] and ".git" in env["excludes"]
+    pins = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    assert env["pip"] == pins and any(p.startswith("ray==") for p in pins)
+    assert runtime_env(ship=False, ship_pip=False) is None
