@@ -1,6 +1,7 @@
 """What a sweep row needs beyond summary.json, from the point's LCM log (log.lcm).
 
-Over the summary's steady window (cut at a fall), from ROBOT_STATE's τ (tau_measured) and q̇:
+Over the summary's steady window (none for a run that fell: worker.py), from ROBOT_STATE's τ
+(tau_measured) and q̇:
 - `rms_power_w`: RMS over time of the summed joint mechanical power Σ_j τ_j q̇_j [W]
   (tools/bench_walking.py energy: "RMS joint mechanical power, all joints");
 - `rms_power_leg_pitch_w`: the same over the hip pitch, knee and ankle pitch joints [W];

@@ -158,6 +158,8 @@ def _metrics(task: dict, out: Path, summary: dict) -> tuple[dict, float]:
     if not log.exists():
         return {}, 0.0
     window = summary.get("steady_window_s")
+    if summary.get("fell"):  # a window cut at a fall holds the fall itself: no gait to measure
+        window = None
     model = run_args.parse_run_argv(list(task["argv"])).model
     values = metrics.log_metrics(log, tuple(window) if window else None, task.get("event_s"),
                                  metrics.model_mass_kg(model))
