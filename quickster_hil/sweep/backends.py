@@ -16,7 +16,6 @@ import signal
 import sys
 import time
 import tomllib
-from pathlib import Path
 from typing import Any, Callable
 
 from quickster_hil.sweep import worker

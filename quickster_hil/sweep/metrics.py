@@ -24,8 +24,8 @@ import lcm
 import numpy as np
 
 import lcmtypes
-from quickster_hil import channels
-from quickster_hil.wire import decoder_for
+from quickster_hil import channels, integrity
+from quickster_hil.codec import codec_for
 
 SUPPORT = {-1: "none", 0: "double", 1: "left", 2: "right"}
 LEG_PITCH_JOINTS = ("hip_pitch", "knee", "ankle_pitch")  # name endings
@@ -54,13 +54,14 @@ def log_metrics(log_path: Path, window_s: tuple[float, float] | None, event_s: f
 
 
 def _read(log_path: Path, window_s, event_s) -> dict:
-    robot_state, sim_truth = decoder_for(lcmtypes.robot_state_t), decoder_for(lcmtypes.sim_truth_t)
+    robot_state, sim_truth = codec_for(lcmtypes.robot_state_t).decode, codec_for(lcmtypes.sim_truth_t).decode
     lo, hi = (round(w * 1e6) for w in window_s) if window_s else (1, 0)
     s = {"names": [], "power": [], "t_v": [], "v_x": [], "steps": set(), "phase": None}
     for event in lcm.EventLog(str(log_path), "r"):
         channel = event.channel
-        if channel not in (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.CONTROLLER_STATUS):
-            continue
+        if channel not in (channels.ROBOT_STATE, channels.SIM_TRUTH, channels.CONTROLLER_STATUS) or \
+                integrity.check(event.data, channels.TYPES[channel]._get_packed_fingerprint()):
+            continue  # not a whole message of ours: not believed
         utime = utime_of(event.data)
         if channel == channels.CONTROLLER_STATUS:
             _status(s, event.data, utime, lo, hi, event_s)
