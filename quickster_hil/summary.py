@@ -32,6 +32,7 @@ import lcm
 import numpy as np
 
 from quickster_hil import channels
+from quickster_hil.state_error import error_vs_truth
 from quickster_hil.monitor import (EstimateSeries, FallCriteria, StatusSeries, TruthSeries,
                                    cos_tilt_of, fallen)
 from quickster_hil.scenarios import Push, Scenario
@@ -199,11 +200,10 @@ def match_by_utime(truth: TruthSeries, est: EstimateSeries) -> MatchedStates:
 
 
 def estimator_error(matched: MatchedStates) -> dict:
-    """The contract's estimator_error from estimator/evaluation.py's error_vs_truth (its extra
+    """The contract's estimator_error from quickster_hil.state_error.error_vs_truth (its extra
     keys, e.g. horizontal_drift_m, come along). All null without matched samples."""
     if len(matched.utime) == 0:
         return dict.fromkeys(ESTIMATOR_ERROR_KEYS)
-    from estimator.evaluation import error_vs_truth  # the estimator's own definition of its error
 
     result = error_vs_truth(p_true=matched.p_true, p_est=matched.p_est, v_true=matched.v_true,
                             v_est=matched.v_est, quat_true_wxyz=matched.quat_true_wxyz,
