@@ -1,4 +1,4 @@
-"""`quickster-hil`: the user's entry point (DESIGN §8).
+"""`quickster-hil`: the user's entry point.
 
 Each subcommand lives in the module that implements it; that module exposes
 `add_arguments(parser)` and `main(args) -> int`. Modules are imported only when their
@@ -27,8 +27,18 @@ SUBCOMMANDS = {
 }
 
 
+def version() -> str:
+    from importlib.metadata import PackageNotFoundError, version as installed
+
+    try:
+        return installed("quickster-hil")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "unknown (not installed)"
+
+
 def build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, str | None]:
     parser = argparse.ArgumentParser(prog="quickster-hil", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"quickster-hil {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     chosen = next((a for a in argv if not a.startswith("-")), None)
     for name, (module, help_text) in SUBCOMMANDS.items():
@@ -48,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")  # never send traffic off this machine
     parser, chosen = build_parser(argv)
     if chosen not in SUBCOMMANDS:
+        if chosen is None:
+            parser.parse_args(argv)  # --version and --help end here
         parser.print_help()
         return 0 if chosen is None else 2
     args = parser.parse_args(argv)
