@@ -128,3 +128,47 @@ def test_a_second_sim_on_a_walking_runs_bus_is_named_and_damped_and_nothing_dies
     controller = next(b.publisher_id for b in decoded(out / "log.lcm", channels.HEARTBEAT) if b.process == "controller")
     statuses = [m for m in decoded(out / "log.lcm", channels.CONTROLLER_STATUS) if m.publisher_id == controller]
     assert statuses[-1].safety_state == "damping" and statuses[-1].message.startswith("second publisher on")
+
+
+class Statuses:
+    """CONTROLLER_STATUS (whole, first-seen messages only) and the newest SIM_TRUTH on a bus."""
+
+    def __init__(self, url: str):
+        from quickster_hil.bus import Bus
+
+        self.bus = Bus(url, log_errors=False)
+        self.statuses, self.truth = [], None
+        self.bus.subscribe(channels.CONTROLLER_STATUS, self.statuses.append)
+        self.bus.subscribe(channels.SIM_TRUTH, lambda m: setattr(self, "truth", m))
+
+    def until(self, predicate, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            assert time.monotonic() < deadline, f"timed out waiting for {what}"
+            if self.bus.wait_readable(0.05):
+                self.bus.drain()
+
+
+def test_a_restarted_sim_is_damped_until_its_clock_is_confirmed_then_the_controller_stands_it_up(tmp_path):
+    url = fresh_url()
+    watch = Statuses(url)
+    sim = ["sim", "--lcm-url", url, "--no-noise"]
+    with started(quickster("estimator", "--lcm-url", url), tmp_path / "estimator.log") as estimator, \
+            started(quickster("controller", "--lcm-url", url), tmp_path / "controller.log") as controller:
+        with started(quickster(*sim), tmp_path / "sim1.log"):
+            watch.until(lambda: watch.truth is not None and watch.truth.utime >= 2_000_000, 600, "sim t = 2 s")
+        before = len(watch.statuses)
+        time.sleep(0.3)  # the first sim is gone
+        with started(quickster(*sim), tmp_path / "sim2.log"):
+            watch.until(lambda: watch.truth is not None and watch.truth.utime < 1_000_000, 120, "the new sim")
+            watch.until(lambda: watch.truth.utime >= 1_500_000, 600, "the new sim at t = 1.5 s")
+            standing = watch.truth.base_position_in_world[2]
+        assert estimator.poll() is None and controller.poll() is None  # nothing died
+    after = watch.statuses[before:]
+    first = next(i for i, m in enumerate(after) if m.safety_state == "damping")
+    assert after[first].message.startswith("robot restarted: clock restarted"), after[first].message
+    armed = [m for m in after[first:] if m.safety_state == "armed"]
+    assert armed and armed[0].message == "catch: stand" and armed[0].utime >= 50_000  # 50 ms confirmed first
+    assert standing > 0.8, standing  # on its feet at t = 1.5 s of the new sim
+    for name in ("estimator.log", "controller.log"):
+        assert "Traceback" not in (tmp_path / name).read_text(), name
